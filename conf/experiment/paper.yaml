@@ -6,11 +6,15 @@ defaults:
   - override /trainer: gpu
 # The paper's settings (640×640 crops, 23,049 samples, 300 epochs): for a GPU.
 scale: paper
-# Dataset (issue 4): 640×640 crops (2L, L = world.lidar.range_px = 320 px), 23,049 samples.
-# 0.025 m/px (L = 8 m): the resolution at which the crops' statistics come nearest the paper's
-# Tables 1–3 (coverage mean 0.35 vs 0.34; at 0.0625 m/px a 40 m crop is mostly outside the building,
-# ground-truth obstacle share 82% vs the paper's 23%; ours 53%); see sensemap_bench/data/README.md.
+# World (issue 4): the resolution and sensing range at which the crops' statistics come nearest the
+# paper's Tables 1-3 (sensemap_bench/data/README.md, "Fidelity"). The crop is 2L = 640 px with
+# L = 320 px = 4 m; the LiDAR reaches 180 px = 2.25 m (0.56 L). The published observations see about
+# a third of a mostly free crop (observed free 26% of the crop, ground-truth free 77%, at most 55% seen
+# even where the crop is 98% free), which a sensor reaching L (a disc of 79% of the crop) cannot give.
 world:
-  meters_per_pixel: 0.025
+  meters_per_pixel: 0.0125
+  crop_half_px: 320
+  lidar:
+    range_px: 180
 dataset:
   samples: 23049

@@ -68,8 +68,13 @@ _EPS = 1e-9
 
 
 @njit(cache=True)
-def _search(passable, sr, sc, gr, gc):
-    """A* from (sr, sc) to (gr, gc) on ``passable``; with gr < 0 a full Dijkstra.
+def _search(passable, sr, sc, gr, gc, targets, t_a, t_b):
+    """A* from (sr, sc) to (gr, gc) on ``passable``; with gr < 0 a Dijkstra.
+
+    The Dijkstra runs over the whole reachable region unless ``targets`` (padded flat indices) are
+    given with ``t_b > 0``: each target i then costs ``t_a[i] + t_b·g``, and the search stops as soon
+    as the cell it settles is so far that no unsettled target can beat the cheapest settled one
+    (``min(t_a) + t_b·g > best``). Settled targets have exact g; the rest lie at least that far.
 
     Works on a copy padded with one impassable cell on every side, so neighbours need no bounds
     checks; flat indices. The open list is an indexed 4-ary heap with decrease-key (each cell is in
@@ -96,6 +101,15 @@ def _search(passable, sr, sc, gr, gc):
     dc = np.array([0, 0, -1, 1, -1, 1, -1, 1], np.int64)
     tr = gr + 1
     tc = gc + 1
+    early = t_b > 0.0 and targets.shape[0] > 0
+    tslot = np.full(n if early else 1, -1, np.int32)
+    a_min = np.inf
+    if early:
+        for i in range(targets.shape[0]):
+            tslot[targets[i]] = i
+            a_min = min(a_min, t_a[i])
+    best = np.inf
+    slack = 1e-9
     cap = 4096
     hk = np.empty(cap, np.float64)
     hn = np.empty(cap, np.int64)
@@ -110,6 +124,12 @@ def _search(passable, sr, sc, gr, gc):
     size = 1
     while size > 0:
         u = hn[0]
+        if early:
+            if a_min + t_b * g[u] > best + slack * (1.0 + abs(best)):
+                break
+            i = tslot[u]
+            if i >= 0:
+                best = min(best, t_a[i] + t_b * g[u])
         pos[u] = -2
         size -= 1
         if size > 0:
@@ -183,7 +203,7 @@ def _search(passable, sr, sc, gr, gc):
                 hk[j] = key
                 hn[j] = v
                 pos[v] = j
-    return g, parent
+    return g, parent, pos
 
 
 @njit(cache=True)
@@ -230,7 +250,7 @@ def astar(passable: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -
     mask[sr, sc] = True
     if not mask[gr, gc]:
         return NO_PATH
-    g, parent = _search(mask, sr, sc, gr, gc)
+    g, parent, _ = _search(mask, sr, sc, gr, gc, _NO_TARGETS, _NO_COSTS, 0.0)
     wp = mask.shape[1] + 2
     goal_idx = (gr + 1) * wp + gc + 1
     if not np.isfinite(g[goal_idx]):
@@ -255,6 +275,10 @@ class DistanceField:
         return Path(_trace(self.parent, (r + 1) * wp + c + 1, wp), d)
 
 
+_NO_TARGETS = np.zeros(0, np.int64)
+_NO_COSTS = np.zeros(0, np.float64)
+
+
 def distance_field(passable: np.ndarray, start: tuple[int, int]) -> DistanceField:
     """Dijkstra from ``start`` over the whole passable region (same moves and costs as :func:`astar`).
 
@@ -264,10 +288,57 @@ def distance_field(passable: np.ndarray, start: tuple[int, int]) -> DistanceFiel
     sr, sc = _check(passable, start, "start")
     mask = np.ascontiguousarray(passable, dtype=np.bool_).copy()
     mask[sr, sc] = True
-    g, parent = _search(mask, sr, sc, -1, -1)
+    g, parent, _ = _search(mask, sr, sc, -1, -1, _NO_TARGETS, _NO_COSTS, 0.0)
     H, W = mask.shape
     dist = g.reshape(H + 2, W + 2)[1:-1, 1:-1].copy()
     return DistanceField(dist, parent, (sr, sc))
+
+
+def reachable_region(passable: np.ndarray, start: tuple[int, int]) -> np.ndarray:
+    """The cells a path from ``start`` can reach (bool H×W; ``start`` counts as passable).
+
+    A diagonal move needs both orthogonal cells it squeezes between, so it can always be replaced by
+    two straight ones: the reachable cells are the 4-connected component of the start (one OpenCV
+    labelling, far cheaper than the Dijkstra that would say the same).
+    """
+    sr, sc = _check(passable, start, "start")
+    mask = np.ascontiguousarray(passable, dtype=np.uint8).copy()
+    mask[sr, sc] = 1
+    _, labels = cv2.connectedComponents(mask, connectivity=4, ltype=cv2.CV_32S)
+    return labels == labels[sr, sc]
+
+
+def nearest_target(passable: np.ndarray, start: tuple[int, int], targets: np.ndarray, a: np.ndarray,
+                   b: float) -> tuple[np.ndarray, Path]:
+    """Path lengths to ``targets`` (N×2 cells, all reachable) for choosing the one of least ``a + b·d``.
+
+    Dijkstra from ``start`` that stops once no unreached target can be cheaper than the best one
+    reached (``b > 0``), instead of covering the whole region: the nearest frontier is usually close.
+    Returns (d, path to the cheapest): ``d[i]`` is exact for every target reached, which includes all
+    those of least cost; for the others it is a lower bound that already makes them costlier.
+    """
+    sr, sc = _check(passable, start, "start")
+    if b <= 0:
+        raise ValueError(f"nearest_target: b must be > 0, got {b}")
+    targets = np.asarray(targets, dtype=np.int64).reshape(-1, 2)
+    a = np.asarray(a, dtype=np.float64).reshape(-1)
+    if len(a) != len(targets):
+        raise ValueError(f"nearest_target: {len(targets)} targets but {len(a)} costs")
+    mask = np.ascontiguousarray(passable, dtype=np.bool_).copy()
+    mask[sr, sc] = True
+    H, W = mask.shape
+    flat = (targets[:, 0] + 1) * (W + 2) + targets[:, 1] + 1
+    g, parent, pos = _search(mask, sr, sc, -1, -1, flat, a, float(b))
+    settled = pos[flat] == -2
+    # where the search stopped (the least g still open): every unsettled cell lies at least that far
+    open_ = pos >= 0
+    frontier_g = float(g[open_].min()) if open_.any() else math.inf
+    d = np.where(settled, g[flat], frontier_g)
+    if not settled.any():
+        return d, NO_PATH
+    cost = np.where(settled, a + b * d, math.inf)
+    best = int(np.argmin(cost))
+    return d, Path(_trace(parent, int(flat[best]), W + 2), float(d[best]))
 
 
 def path_length(cells: np.ndarray) -> float:

@@ -3,22 +3,34 @@
 An explorer keeps its own *planning map* (the observation map for the classic explorer, the fused
 probability map for SenseMap), classifies it into free / uncertain / obstacle, finds frontier
 clusters between free and uncertain, scores them (``score``, the one thing subclasses change), and
-sends the robot to the best reachable one. Distances are path lengths from one Dijkstra over the
-passable region (free cells not within the robot radius of an obstacle), so "nearest" means nearest
-to drive to, and a cluster that cannot be reached is known at once and skipped.
+sends the robot to the best reachable one. Distances are path lengths over the passable region
+(free cells not within the robot radius of an obstacle), so "nearest" means nearest to drive to; a
+cluster that cannot be reached is known at once from the region's 4-connected component and skipped,
+and one Dijkstra from the robot, stopped once no farther cluster can be cheaper, gives the rest.
+
+All of it runs inside the *known box*: the bounding box of the cells the planning map holds other
+than unknown, grown by each scan's patch (``observe(changed=...)``) plus a 2-cell margin. Outside it
+the map is unknown everywhere, so no free, obstacle, frontier or passable cell lies there and the
+result is the same as over the whole map (asserted in the tests), at a cost that follows the
+explored part: early in an episode, and for every crop of the dataset builder, a small window of a
+large building.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from sensemap_bench.explore.astar import Path, disk_kernel, distance_field, inflate
+from sensemap_bench.explore.astar import Path, disk_kernel, inflate, nearest_target, reachable_region
+from sensemap_bench.explore.crop import Bounds
 from sensemap_bench.explore.frontiers import Clusters, find_clusters
 from sensemap_bench.world.types import UNKNOWN, Pose
+
+#: cells kept around the known box (>= 1: a free cell at the box's edge still sees its unknown neighbour)
+VIEW_MARGIN = 2
 
 
 @dataclass(frozen=True)
@@ -89,28 +101,54 @@ class FrontierExplorerBase:
         self.stats = ExplorerStats()
         self._passable = None
         self._classes = None
+        self._known: Bounds | None = None
+        self._view: Bounds | None = None
         self.last_clusters = None
         self._escape = disk_kernel(self.radius_px + 1.5).astype(bool)
 
-    def observe(self, obs: np.ndarray, pose: Pose, step: int) -> None:
-        """Called after every scan with the updated observation map (in place, never copied)."""
+    def observe(self, obs: np.ndarray, pose: Pose, step: int, changed: Bounds | None = None) -> None:
+        """Called after every scan with the updated observation map (in place, never copied).
+
+        ``changed``: the box the scan may have written (the episode passes the scan's patch); None
+        = not known, the box of every known cell is recomputed from ``obs`` (a pass over the map).
+        """
         self.obs = obs
+        self.extend_known(changed if changed is not None else Bounds.of_mask(obs != UNKNOWN))
+        self.extend_known(Bounds.of_cell(pose.cell))
+
+    def extend_known(self, box: Bounds) -> None:
+        """Grow the known box (a subclass that writes its planning map elsewhere calls this too)."""
+        self._known = box if self._known is None else self._known.union(box)
+        self._view = None
         self._passable = None
         self._classes = None
+
+    def view(self) -> Bounds:
+        """The window every planning step works in: the known box plus ``VIEW_MARGIN``, on the map."""
+        if self._view is None:
+            known = self._known if self._known is not None else Bounds(0, self.shape[0], 0, self.shape[1])
+            self._view = known.padded(VIEW_MARGIN, self.shape)
+        return self._view
 
     # ------------------------------------------------------------------ to override
     def planning_map(self) -> np.ndarray:
         """float32 map (0 free, 1 obstacle, 0.5 unknown scale) the explorer plans on."""
         return self.obs
 
-    def classify(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(free, uncertain, obstacle) bool masks of the planning map."""
-        m = self.obs
+    def classify(self, m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(free, uncertain, obstacle) bool masks of ``m``, a window of the planning map (cell-wise:
+        unknown must come out uncertain)."""
         return m == 0.0, m == UNKNOWN, m == 1.0
 
+    def score_terms(self, clusters: Clusters) -> tuple[np.ndarray, float]:
+        """The cost of cluster i is ``a[i] + b·dist[i]`` (``b > 0``; dist in pixels): returns (a, b).
+        Classic: path length, (0, 1). The form lets planning stop its search at the cheapest cluster."""
+        return np.zeros(clusters.n), 1.0
+
     def score(self, clusters: Clusters) -> np.ndarray:
-        """Cost per cluster (lower is better; inf = never). Classic: path length."""
-        return clusters.dist
+        """Cost per cluster (lower is better; inf = unreachable), from ``score_terms``."""
+        a, b = self.score_terms(clusters)
+        return a + b * clusters.dist
 
     def reconstruction(self) -> np.ndarray:
         """The final binarised map as bool free mask (for RA)."""
@@ -121,24 +159,29 @@ class FrontierExplorerBase:
 
     # ------------------------------------------------------------------ shared machinery
     def classes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``classify()`` cached until the next ``observe`` (several callers per step)."""
+        """``classify`` of the view (``view()``'s window), cached until the next ``observe``."""
         if self._classes is None:
-            self._classes = self.classify()
+            self._classes = self.classify(self.planning_map()[self.view().slices])
         return self._classes
 
+    def class_maps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``classify`` of the whole planning map (for tests and pictures; planning uses the view)."""
+        return self.classify(self.planning_map())
+
     def passable(self, pose: Pose) -> np.ndarray:
-        """Free cells farther than the planning radius from any obstacle of the planning map, plus,
+        """(In the view's window.) Free cells farther than the planning radius from any obstacle of the planning map, plus,
         right around the robot, the free cells that still clear the robot's body by half a diagonal
         step: a robot that finds itself inside a freshly inflated zone (a wall seen late) can drive
         out instead of being stuck, without being sent into the wall."""
         if self._passable is None:
             free, _, obstacle = self.classes()
             passable = free & ~inflate(obstacle, self.radius_px)
-            r, c = pose.cell
+            v = self.view()
+            r, c = pose.cell[0] - v.r0, pose.cell[1] - v.c0
             h = self._escape.shape[0] // 2
             pad = int(np.ceil(self.body_px)) + 2
-            r0, r1 = max(r - h - pad, 0), min(r + h + pad + 1, self.shape[0])
-            c0, c1 = max(c - h - pad, 0), min(c + h + pad + 1, self.shape[1])
+            r0, r1 = max(r - h - pad, 0), min(r + h + pad + 1, passable.shape[0])
+            c0, c1 = max(c - h - pad, 0), min(c + h + pad + 1, passable.shape[1])
             body_ok = free[r0:r1, c0:c1] & ~inflate(obstacle[r0:r1, c0:c1], self.body_px + 0.75)
             disk = np.zeros((r1 - r0, c1 - c0), bool)
             dr0, dc0 = r - h - r0, c - h - c0  # disk's top-left inside the window (may be negative)
@@ -160,24 +203,34 @@ class FrontierExplorerBase:
         t0 = time.perf_counter()
         free, uncertain, _ = self.classes()
         passable = self.passable(pose)
-        start = pose.cell
-        field_ = distance_field(passable, start)
-        dist = field_.dist
-        if banned is not None and banned.any():
-            dist = np.where(banned, np.inf, dist)
+        v = self.view()
+        start = (pose.cell[0] - v.r0, pose.cell[1] - v.c0)
+        reach = reachable_region(passable, start)
+        if banned is not None:
+            reach &= ~banned[v.slices]
         min_size = max(1, int(math.ceil(self.min_cluster_m / self.mpp)))
-        clusters = find_clusters(self.planning_map(), free, uncertain, dist, min_size=min_size,
-                                 connectivity=self.frontier_connectivity)
-        self.last_clusters = clusters
-        n_unreach = int((~clusters.reachable).sum())
+        # Targets (reachable cell nearest each centroid) first, then one search for the distances
+        # that decide: it stops at the cheapest cluster (exact), the others keep lower bounds.
+        clusters = find_clusters(self.planning_map()[v.slices], free, uncertain, np.where(reach, 0.0, np.inf),
+                                 min_size=min_size, connectivity=self.frontier_connectivity)
+        ok = clusters.reachable
+        n_unreach = int((~ok).sum())
         self.stats.unreachable_seen += n_unreach
         target = None
-        if clusters.n and clusters.reachable.any():
-            cost = np.where(clusters.reachable, self.score(clusters), np.inf)
+        if ok.any():
+            a, b = self.score_terms(clusters)
+            idx = np.flatnonzero(ok)
+            d, local = nearest_target(passable, start, clusters.target[idx], a[idx], b)
+            dist = np.full(clusters.n, np.inf)
+            dist[idx] = d
+            clusters = replace(clusters, dist=dist)
+            cost = np.where(ok, a + b * dist, np.inf)
             i = int(np.argmin(cost))
-            if math.isfinite(cost[i]):
-                cell = (int(clusters.target[i, 0]), int(clusters.target[i, 1]))
-                target = Target(cell, field_.path_to(cell), int(clusters.size[i]), float(cost[i]))
+            if math.isfinite(cost[i]) and local.found:
+                cell = (int(clusters.target[i, 0]) + v.r0, int(clusters.target[i, 1]) + v.c0)
+                path = Path(local.cells + np.array([v.r0, v.c0]), local.length)
+                target = Target(cell, path, int(clusters.size[i]), float(cost[i]))
+        self.last_clusters = clusters.shifted(v.r0, v.c0)
         dt = time.perf_counter() - t0
         self.stats.planning_s += dt
         self.stats.plans += 1
@@ -187,15 +240,18 @@ class FrontierExplorerBase:
         """A waypoint stays valid while it is still a frontier cell of the planning map and the rest of
         its path is still passable (new scans or predictions can close it)."""
         t0 = time.perf_counter()
-        r, c = target.cell
+        v = self.view()
+        r, c = target.cell[0] - v.r0, target.cell[1] - v.c0
         free, uncertain, _ = self.classes()
-        ok = bool(free[r, c])
+        ok = 0 <= r < free.shape[0] and 0 <= c < free.shape[1] and bool(free[r, c])
         if ok:
-            r0, r1 = max(r - 1, 0), min(r + 2, self.shape[0])
-            c0, c1 = max(c - 1, 0), min(c + 2, self.shape[1])
+            r0, r1 = max(r - 1, 0), min(r + 2, free.shape[0])
+            c0, c1 = max(c - 1, 0), min(c + 2, free.shape[1])
             ok = bool(uncertain[r0:r1, c0:c1].any())
         if ok and len(remaining):
             passable = self.passable(pose)
-            ok = bool(passable[remaining[:, 0], remaining[:, 1]].all())
+            rows, cols = remaining[:, 0] - v.r0, remaining[:, 1] - v.c0
+            inside = (rows >= 0) & (rows < passable.shape[0]) & (cols >= 0) & (cols < passable.shape[1])
+            ok = bool(inside.all()) and bool(passable[rows, cols].all())
         self.stats.planning_s += time.perf_counter() - t0
         return ok

@@ -32,6 +32,7 @@ import numpy as np
 
 from sensemap_bench.explore.astar import disk_kernel
 from sensemap_bench.explore.base import FrontierExplorerBase, Target
+from sensemap_bench.explore.crop import Bounds
 from sensemap_bench.world.robot import MotionModel, Robot
 from sensemap_bench.world.types import FREE, Pose, new_observation_map
 
@@ -181,7 +182,7 @@ def run_episode(
     grid = world.grid
     mpp = float(world.meters_per_pixel)
     radius = float(world.robot_radius_px)
-    robot = Robot(radius)
+    robot = Robot(radius, clearance=getattr(world, "clearance", None))
     if not robot.is_free(grid, start.x, start.y):
         raise ValueError(f"{world.map_id}: start pose {start} collides with the map (radius {radius} px)")
     region = explorable_region(grid, start)
@@ -196,8 +197,19 @@ def run_episode(
     dropped: list[tuple[int, int]] = []
     t_scan = 0.0
 
+    seen = Bounds(0, 0, 0, 0)  # box of every scan patch so far: obs is unknown outside it
+
+    def scan(pose: Pose) -> Bounds | None:
+        nonlocal t_scan, seen
+        t0 = time.perf_counter()
+        box = Bounds.of_scan(lidar.update(obs, grid, pose))
+        t_scan += time.perf_counter() - t0
+        seen = seen.union(box) if box is not None else Bounds(0, grid.shape[0], 0, grid.shape[1])
+        return box
+
     def coverage() -> float:
-        return float(np.count_nonzero((obs == FREE) & region)) / max(n_region, 1)
+        sl = seen.slices
+        return float(np.count_nonzero((obs[sl] == FREE) & region[sl])) / max(n_region, 1)
 
     def ban(cell: tuple[int, int]) -> None:
         h = ban_disk.shape[0] // 2
@@ -212,10 +224,7 @@ def run_episode(
     sim_t = 0.0
     path_px = 0.0
     collisions = 0
-    t0 = time.perf_counter()
-    lidar.update(obs, grid, pose)
-    t_scan += time.perf_counter() - t0
-    explorer.observe(obs, pose, step)
+    explorer.observe(obs, pose, step, changed=scan(pose))
     times, covs, traj = [0.0], [coverage()], [(pose.x, pose.y, pose.theta)]
     if on_step is not None:
         on_step(StepState(step, pose, obs, sim_t, world, explorer))
@@ -247,8 +256,8 @@ def run_episode(
         seg = np.diff(poly, axis=0)
         lengths = np.hypot(seg[:, 0], seg[:, 1])
         dist = float(lengths.sum())
-        free = dist >= 1e-9 and all(robot.segment_free(grid, tuple(a), tuple(b)) for a, b, d in
-                                    zip(poly[:-1], poly[1:], lengths) if d > 1e-9)
+        moved = np.concatenate([[True], lengths > 1e-9])
+        free = dist >= 1e-9 and robot.polyline_free(grid, poly[moved])
         if not free:
             collisions += dist >= 1e-9
             follower.k = k_before
@@ -263,10 +272,7 @@ def run_episode(
         follower.pos = new
         pose = Pose(float(new[0]), float(new[1]), heading)
         step += 1
-        t0 = time.perf_counter()
-        lidar.update(obs, grid, pose)
-        t_scan += time.perf_counter() - t0
-        explorer.observe(obs, pose, step)
+        explorer.observe(obs, pose, step, changed=scan(pose))
         times.append(sim_t)
         covs.append(coverage())
         traj.append((pose.x, pose.y, pose.theta))

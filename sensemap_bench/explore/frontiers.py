@@ -7,7 +7,7 @@ so the cost grows with the frontier, not with the map (≈2 ms on 1000×1000, ``
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -62,6 +62,14 @@ class Clusters:
     target: np.ndarray  # int64 (n, 2), -1 where unreachable
     dist: np.ndarray  # float64 (n,)
     uncertainty: np.ndarray  # float64 (n,)
+    origin: tuple[int, int] = (0, 0)  # the map cell of labels[0, 0] (clusters found in a window)
+
+    def shifted(self, dr: int, dc: int) -> Clusters:
+        """The same clusters in the coordinates of a map in which this window starts at (dr, dc)."""
+        off = np.array([dr, dc])
+        target = np.where(self.target >= 0, self.target + off, -1)
+        return replace(self, centroid=self.centroid + off, target=target,
+                       origin=(self.origin[0] + dr, self.origin[1] + dc))
 
     @property
     def n(self) -> int:

@@ -83,9 +83,10 @@ def _input_px(full_cfg: Mapping | None, model_cfg: Mapping, hparams: Mapping) ->
         for v in (loader.get("resize"), ds.get("input_px"), ds.get("resize"), ds.get("crop_size")):
             if isinstance(v, (int, float)) and v:
                 return int(v)
-        range_px = ((full_cfg.get("world") or {}).get("lidar") or {}).get("range_px")
-        if isinstance(range_px, (int, float)) and range_px:
-            return 2 * int(range_px)
+        world = full_cfg.get("world") or {}
+        for half in (world.get("crop_half_px"), (world.get("lidar") or {}).get("range_px")):
+            if isinstance(half, (int, float)) and half:
+                return 2 * int(half)
     if model_cfg.get("img_size"):
         return int(model_cfg["img_size"])
     raise ValueError("load_predictor: cannot tell the model's input size (no input_px / dataset size / model.img_size)")

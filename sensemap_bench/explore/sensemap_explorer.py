@@ -7,7 +7,7 @@ crop's on-map part (Eq. 6)::
     M_PROB = α · pred + (1 − α) · M_PROB            (α = 0.25)
 
 Cells the LiDAR actually saw are then set to what it saw (0 or 1): ``M_PROB[seen] = obs[seen]``,
-done after every fusion *and* after every scan, over the whole map, so an observation always wins
+done after every fusion *and* after every scan (wherever either wrote), so an observation always wins
 over any prediction (a prediction can only fill cells no beam reached), and a wall seen late
 immediately closes predicted-free paths through it.
 
@@ -33,7 +33,7 @@ from collections.abc import Callable
 import numpy as np
 
 from sensemap_bench.explore.base import FrontierExplorerBase
-from sensemap_bench.explore.crop import window
+from sensemap_bench.explore.crop import Bounds, window
 from sensemap_bench.explore.frontiers import Clusters
 from sensemap_bench.world.observation import local_crop, to_onehot
 from sensemap_bench.world.types import UNKNOWN, Pose
@@ -54,6 +54,8 @@ class SenseMapExplorer(FrontierExplorerBase):
             raise ValueError(f"explorer.alpha: expected in (0, 1], got {alpha}")
         if not 0.0 <= tau < nu <= 1.0:
             raise ValueError(f"explorer.tau/nu: expected 0 <= tau < nu <= 1, got tau={tau}, nu={nu}")
+        if w_dis <= 0 or w_prob < 0:
+            raise ValueError(f"explorer.w_dis must be > 0 and w_prob >= 0 (Eq. 7), got w_dis={w_dis}, w_prob={w_prob}")
         if crop_px <= 0 or crop_px % 2 or predict_every < 1:
             raise ValueError(f"explorer.crop_px must be even and > 0 and predict_every >= 1, got {crop_px}, {predict_every}")
         self.predictor = predictor
@@ -68,15 +70,21 @@ class SenseMapExplorer(FrontierExplorerBase):
         self.prob = np.full(self.shape, UNKNOWN, dtype=np.float32)
         self.last_prediction = np.full(self.shape, UNKNOWN, dtype=np.float32)
 
-    def observe(self, obs: np.ndarray, pose: Pose, step: int) -> None:
-        super().observe(obs, pose, step)
+    def observe(self, obs: np.ndarray, pose: Pose, step: int, changed: Bounds | None = None) -> None:
+        super().observe(obs, pose, step, changed)
+        # Seen cells can differ from M_PROB only where this scan wrote or this fusion blended (all
+        # others were reset after earlier steps): the reset is done there, over the whole map if unknown.
+        touched = changed if changed is not None else Bounds(0, self.shape[0], 0, self.shape[1])
         if step % self.predict_every == 0:
-            self._predict_and_fuse(obs, pose)
+            touched = touched.union(self._predict_and_fuse(obs, pose))
         t0 = time.perf_counter()
-        np.copyto(self.prob, obs, where=obs != UNKNOWN)
+        sl = touched.slices
+        np.copyto(self.prob[sl], obs[sl], where=obs[sl] != UNKNOWN)
         self.stats.fusion_s += time.perf_counter() - t0
 
-    def _predict_and_fuse(self, obs: np.ndarray, pose: Pose) -> None:
+    def _predict_and_fuse(self, obs: np.ndarray, pose: Pose) -> Bounds:
+        """Eq. 6 over the crop's on-map part; returns that part's box."""
+
         win = window(self.shape, pose, self.crop_px)  # the same placement as world.observation.local_crop
         x = to_onehot(local_crop(obs, pose, self.crop_px // 2, UNKNOWN)).astype(np.float32)
         if hasattr(self.predictor, "set_origin"):
@@ -94,18 +102,21 @@ class SenseMapExplorer(FrontierExplorerBase):
         self.stats.predictions += 1
         self.stats.prediction_s += t1 - t0
         self.stats.fusion_s += time.perf_counter() - t1
+        box = Bounds.of_slices(win.map_sl)
+        self.extend_known(box)
+        return box
 
     def planning_map(self) -> np.ndarray:
         return self.prob
 
-    def classify(self):
-        m = self.prob
+    def classify(self, m: np.ndarray):
         free = m < self.tau
         obstacle = m > self.nu
         return free, ~(free | obstacle), obstacle
 
-    def score(self, clusters: Clusters) -> np.ndarray:
-        return clusters.cost(self.w_prob, self.w_dis, self.mpp)
+    def score_terms(self, clusters: Clusters) -> tuple[np.ndarray, float]:
+        """Eq. 7 as ``a + b·dist``: a = w_prob·|0.5 − M| of the cluster, b = w_dis per metre."""
+        return self.w_prob * clusters.uncertainty, self.w_dis * self.mpp
 
     def reconstruction(self) -> np.ndarray:
         return self.prob < self.binarize_at

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import cv2
 import numpy as np
 
 from sensemap_bench.world.floorplan import FloorPlan
+from sensemap_bench.world.robot import clearance_map
 from sensemap_bench.world.types import GRID_FREE, GRID_OBSTACLE, Pose
 
 _SHIFT = 4  # cv2 sub-pixel bits: vertices are placed to 1/16 px
@@ -26,6 +28,13 @@ class WorldMap:
     robot_radius_px: float = 0.0
     origin_m: tuple[float, float] = (0.0, 0.0)
     meta: dict = field(default_factory=dict)
+    #: distance (px) from each cell centre to the nearest obstacle cell centre: computed once per map,
+    #: the start region and the collision checks of every episode on the map share it
+    clearance: np.ndarray | None = field(default=None, repr=False)
+
+    def __post_init__(self):
+        if self.clearance is None:
+            self.clearance = clearance_map(self.grid)
 
     @property
     def free_mask(self) -> np.ndarray:
@@ -35,13 +44,18 @@ class WorldMap:
     def shape(self) -> tuple[int, int]:
         return self.grid.shape  # type: ignore[return-value]
 
+    @cached_property
+    def start_cells(self) -> np.ndarray:
+        """Flat indices of ``start_mask``'s cells, in row-major order (computed once per map)."""
+        return np.flatnonzero(self.start_mask)
+
     def sample_start(self, rng: np.random.Generator) -> Pose:
         """A uniformly random start cell centre (from ``start_mask``) and heading."""
-        rows, cols = np.nonzero(self.start_mask)
-        if len(rows) == 0:
+        cells = self.start_cells
+        if len(cells) == 0:
             raise ValueError(f"{self.source}:{self.map_id}: no valid start cell (robot radius {self.robot_radius_px} px)")
-        k = int(rng.integers(len(rows)))
-        return Pose(float(cols[k]) + 0.5, float(rows[k]) + 0.5, float(rng.uniform(-np.pi, np.pi)))
+        r, c = divmod(int(cells[int(rng.integers(len(cells)))]), self.grid.shape[1])
+        return Pose(float(c) + 0.5, float(r) + 0.5, float(rng.uniform(-np.pi, np.pi)))
 
     def to_pixels(self, xy_m: np.ndarray) -> np.ndarray:
         """Plan metres -> continuous pixel coordinates (x = column, y = row, cell centres at .5)."""
@@ -85,12 +99,11 @@ def plan_to_grid(plan: FloorPlan, meters_per_pixel: float, pad_px: int) -> tuple
     return grid, (float(origin[0]), float(origin[1]))
 
 
-def start_region(grid: np.ndarray, robot_radius_px: float) -> np.ndarray:
+def start_region(grid: np.ndarray, robot_radius_px: float, clearance: np.ndarray | None = None) -> np.ndarray:
     """Free cells whose centre is farther than the robot radius from every obstacle cell, restricted to
     the largest connected piece of that region (where a robot of that radius can actually drive)."""
-    free = (grid == GRID_FREE).astype(np.uint8)
-    dist = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    ok = (dist > robot_radius_px).astype(np.uint8)
+    clearance = clearance_map(grid) if clearance is None else clearance
+    ok = (clearance > robot_radius_px).astype(np.uint8)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(ok, connectivity=4)
     if n <= 1:
         return np.zeros_like(ok, dtype=bool)
@@ -101,13 +114,15 @@ def start_region(grid: np.ndarray, robot_radius_px: float) -> np.ndarray:
 def rasterize(plan: FloorPlan, meters_per_pixel: float, robot_radius_px: float, pad_px: int = 8) -> WorldMap:
     """Rasterise a plan at ``meters_per_pixel`` with ``pad_px`` obstacle cells around its bounding box."""
     grid, origin = plan_to_grid(plan, meters_per_pixel, pad_px)
+    clearance = clearance_map(grid)
     return WorldMap(
         grid=grid,
         meters_per_pixel=float(meters_per_pixel),
         map_id=plan.id,
         source=plan.source,
-        start_mask=start_region(grid, robot_radius_px),
+        start_mask=start_region(grid, robot_radius_px, clearance),
         robot_radius_px=float(robot_radius_px),
         origin_m=origin,
         meta=dict(plan.meta),
+        clearance=clearance,
     )

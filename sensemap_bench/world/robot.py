@@ -10,24 +10,33 @@ import numpy as np
 from sensemap_bench.world.types import GRID_FREE, Pose
 
 
+def clearance_map(grid: np.ndarray) -> np.ndarray:
+    """float32 distance (px) from each cell centre to the nearest obstacle cell centre (0 on obstacles)."""
+    return cv2.distanceTransform((grid == GRID_FREE).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+
+
 class Robot:
     """A disk of ``radius_px``. A position is free when no obstacle cell centre lies within the radius
     (and the position is on the map); a segment is free when every point along it is."""
 
-    def __init__(self, radius_px: float):
+    def __init__(self, radius_px: float, clearance: np.ndarray | None = None):
+        """``clearance``: the grid's clearance map when the caller already has it (``WorldMap.clearance``)."""
         if radius_px < 0:
             raise ValueError(f"Robot.radius_px: expected >= 0, got {radius_px}")
         self.radius_px = float(radius_px)
         self._cache_key: int | None = None
-        self._clearance: np.ndarray | None = None
+        self._clearance: np.ndarray | None = clearance
+        self._given = clearance is not None
 
     def clearance(self, grid: np.ndarray) -> np.ndarray:
         """Distance (px) from each cell centre to the nearest obstacle cell centre (cached per grid)."""
+        if self._given and self._clearance is not None and self._clearance.shape == grid.shape:
+            return self._clearance
         key = id(grid)
         if self._cache_key != key or self._clearance is None or self._clearance.shape != grid.shape:
-            free = (grid == GRID_FREE).astype(np.uint8)
-            self._clearance = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+            self._clearance = clearance_map(grid)
             self._cache_key = key
+            self._given = False
         return self._clearance
 
     def is_free(self, grid: np.ndarray, x: float, y: float) -> bool:
@@ -53,9 +62,21 @@ class Robot:
         """Whether the disk can slide from ``p0`` to ``p1`` (sampled every ``step_px``)."""
         a = np.array([p0.x, p0.y] if isinstance(p0, Pose) else p0, dtype=np.float64)
         b = np.array([p1.x, p1.y] if isinstance(p1, Pose) else p1, dtype=np.float64)
-        n = max(2, int(np.ceil(np.linalg.norm(b - a) / step_px)) + 1)
-        pts = a[None, :] + np.linspace(0.0, 1.0, n)[:, None] * (b - a)[None, :]
-        return bool(np.all(self.free_points(grid, pts)))
+        return self.polyline_free(grid, np.stack([a, b]), step_px)
+
+    def polyline_free(self, grid: np.ndarray, points: np.ndarray, step_px: float = 0.5) -> bool:
+        """Whether the disk can slide along the polyline ``points`` (N×2, x/y), every segment sampled
+        as ``segment_free`` samples it, all in one vectorised check."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        seg = np.diff(pts, axis=0)
+        length = np.hypot(seg[:, 0], seg[:, 1])
+        n = np.maximum(2, np.ceil(length / step_px).astype(np.int64) + 1)
+        which = np.repeat(np.arange(len(seg)), n)
+        # position of each sample along its own segment, 0 .. 1 inclusive
+        first = np.repeat(np.cumsum(n) - n, n)
+        t = (np.arange(int(n.sum())) - first) / np.repeat(n - 1, n)
+        samples = pts[:-1][which] + t[:, None] * seg[which]
+        return bool(np.all(self.free_points(grid, samples)))
 
 
 @dataclass(frozen=True)

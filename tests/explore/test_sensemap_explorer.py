@@ -46,7 +46,7 @@ def test_fusion_eq6_and_seen_cells_kept():
     ex.observe(obs, pose, 1)
     assert ex.prob[12, 12] == pytest.approx(0.25 * 0.8 + 0.75 * inside)
     assert ex.stats.predictions == pred.calls == 2
-    free, unc, obst = ex.classes()
+    free, unc, obst = ex.class_maps()
     assert free[15, 15] and obst[15, 16] and obst[12, 12] and unc[0, 0]
 
 
