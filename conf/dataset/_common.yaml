@@ -26,8 +26,8 @@ policy:
   goal_tolerance_m: 0.1
   frontier_connectivity: 8
 # Episode limits/motion (sensemap_bench.explore.episode.EpisodeSettings); max_steps follows the sampling.
-# 0.75 m steps (the explorer's default is 0.25 m): scans in between add little to a crop (L >= 4 m)
-# and every step costs a re-plan, so the paper-scale build fits in 30 minutes on two cores.
+# 0.75 m steps (the explorer's default is 0.25 m): the scans in between would add little to a crop
+# and every step costs a re-plan (paper preset: 23,049 crops in ~17 minutes on two cores).
 episode:
   step_m: 0.75
 # Processes simulating maps (not part of the dataset's identity).

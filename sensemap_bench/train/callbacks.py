@@ -27,7 +27,7 @@ import numpy as np
 import torch
 
 from sensemap_bench.tracking.run import TrackedRun
-from sensemap_bench.train.checkpoints import PREV_SUFFIX
+from sensemap_bench.train.checkpoints import PREV_SUFFIX, export_weights
 
 log = logging.getLogger(__name__)
 
@@ -155,10 +155,12 @@ class MlflowTracking(L.Callback):
     def on_fit_end(self, trainer, pl_module) -> None:
         if self.checkpoint_dir is None:
             return
-        for name in ("best.ckpt", "last.ckpt"):
-            path = self.checkpoint_dir / name
-            if path.is_file():
-                self.run.log_artifact(path, CHECKPOINT_DIR)
+        # MLflow gets weights-only copies (a third of the size); resuming uses the full local files
+        with tempfile.TemporaryDirectory() as tmp:
+            for name in ("best.ckpt", "last.ckpt"):
+                path = self.checkpoint_dir / name
+                if path.is_file():
+                    self.run.log_artifact(export_weights(path, Path(tmp) / name), CHECKPOINT_DIR)
         # the kept predecessors guard an unfinished fit against a torn write; a finished fit needs
         # none, and they double the disk a run holds (a UNet checkpoint with Adam state is ~0.5 GB)
         for stale in self.checkpoint_dir.glob("*" + PREV_SUFFIX):

@@ -173,9 +173,33 @@ def clear_checkpoints(directory: Path) -> None:
             p.unlink()
 
 
+#: keys a weights-only export keeps (what evaluation and the explorer's predictor read)
+WEIGHTS_KEYS = ("state_dict", "epoch", "global_step", "pytorch-lightning_version", "hyper_parameters")
+
+
+def export_weights(src: Path, dst: Path) -> Path:
+    """Write a weights-only copy of training checkpoint ``src`` to ``dst`` (atomically).
+
+    What a run publishes to MLflow: optimiser moments and loop state are only needed to resume, which
+    works from the local full file, and they are two thirds of an Adam checkpoint (UNet: 523 → 175 MB).
+    """
+    ckpt = read_checkpoint(Path(src))
+    slim = {k: ckpt[k] for k in WEIGHTS_KEYS if k in ckpt}
+    slim["weights_only"] = True
+    atomic_torch_save(slim, dst, keep_previous=False)
+    return Path(dst)
+
+
 def load_model_weights(path: Path) -> dict[str, torch.Tensor]:
-    """The LightningModule ``state_dict`` stored in checkpoint ``path`` (for evaluation)."""
-    return read_checkpoint(path)["state_dict"]
+    """The LightningModule ``state_dict`` stored in checkpoint ``path``, a full training checkpoint or a
+    weights-only export (for evaluation); ``CheckpointError`` naming the file otherwise."""
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as exc:  # noqa: BLE001 - one line naming the file
+        raise CheckpointError(f"{path}: unreadable checkpoint ({type(exc).__name__}: {_first_line(exc)})") from None
+    if not isinstance(ckpt, dict) or not isinstance(ckpt.get("state_dict"), dict):
+        raise CheckpointError(f"{path}: not a checkpoint with model weights (no 'state_dict')")
+    return ckpt["state_dict"]
 
 
 def _first_line(exc: BaseException) -> str:

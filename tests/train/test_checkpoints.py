@@ -78,3 +78,27 @@ def test_clear_checkpoints_only_removes_ckpt_files(tmp_path):
 
 def test_checkpoint_dir_is_keyed_by_run_key(tmp_path):
     assert ck.checkpoint_dir(tmp_path, "abc123") == tmp_path / "outputs" / "checkpoints" / "abc123"
+
+
+def test_weights_only_export_keeps_the_weights_and_drops_the_optimiser(tmp_path):
+    full = fake_ckpt(3)
+    full["state_dict"] = {"model.w": torch.arange(1000, dtype=torch.float32)}
+    full["optimizer_states"] = [{"state": {0: {"exp_avg": torch.zeros(1000), "exp_avg_sq": torch.zeros(1000)}}}]
+    ck.atomic_torch_save(full, tmp_path / ck.BEST)
+    out = ck.export_weights(tmp_path / ck.BEST, tmp_path / "export" / ck.BEST)
+    slim = torch.load(out, weights_only=False)
+    assert slim["weights_only"] is True and slim["epoch"] == 3
+    assert "optimizer_states" not in slim and "loops" not in slim
+    assert out.stat().st_size < 0.6 * (tmp_path / ck.BEST).stat().st_size
+    torch.testing.assert_close(ck.load_model_weights(out)["model.w"], full["state_dict"]["model.w"])
+    with pytest.raises(ck.CheckpointError, match="not a full training checkpoint"):
+        ck.read_checkpoint(out)  # cannot be resumed from, and says so
+
+
+def test_load_model_weights_names_a_file_without_weights(tmp_path):
+    torch.save({"epoch": 1}, tmp_path / "w.ckpt")
+    with pytest.raises(ck.CheckpointError, match=r"w\.ckpt.*no 'state_dict'"):
+        ck.load_model_weights(tmp_path / "w.ckpt")
+    (tmp_path / "t.ckpt").write_bytes(b"PK\x03\x04 torn")
+    with pytest.raises(ck.CheckpointError, match=r"t\.ckpt: unreadable"):
+        ck.load_model_weights(tmp_path / "t.ckpt")

@@ -118,6 +118,10 @@ def test_sweep_of_two_models_and_two_losses_gives_four_finished_children(root, c
         assert data["test/ssim"] == pytest.approx(
             children.set_index("run_id").loc[run_id, "metrics.test/ssim"]
         )
+        # the published checkpoint holds the weights only (resuming uses the local full file)
+        best = client.download_artifacts(run_id, "checkpoints/best.ckpt", str(tmp_path / run_id / "ck"))
+        slim = torch.load(best, map_location="cpu", weights_only=False)
+        assert slim["weights_only"] is True and "optimizer_states" not in slim and slim["state_dict"]
     # a finished fit keeps best/last only: the *.prev.ckpt fallbacks are for unfinished fits
     folders = list((root / "outputs" / "checkpoints").iterdir())
     assert len(folders) == 4
