@@ -17,11 +17,11 @@ w_dis: 1.0
 predict_every: 1
 # the reconstructed map: M_PROB < binarize_at is free
 binarize_at: 0.5
-# side of the robot-centred crop fed to the model, map pixels; null = 2L (twice the LiDAR range)
+# side of the robot-centred crop fed to the model, map pixels; null = 2L = 2 * world.crop_half_px
 crop_px: null
 predictor:
   # the trained model: an MLflow run id or a checkpoint path; both null = latest finished train run
-  # of model_name (at scale, when set) in the tracking store
+  # of model_name (at scale, when set) in the tracking store, runs tagged purpose=explorer first
   run_id: null
   checkpoint: null
   model_name: sensemapnet

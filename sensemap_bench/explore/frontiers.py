@@ -50,9 +50,11 @@ class Clusters:
     ``centroid`` is the mean (row, col) of the cluster's cells; ``target`` the cluster cell nearest to
     it among the reachable ones (a centroid of a curved frontier may lie in a wall or in unknown
     space, so the robot is sent to a real frontier cell); ``dist`` the path length (pixels) to
-    ``target`` (inf when no cell of the cluster is reachable); ``uncertainty`` the mean |0.5 − M| over
-    the unknown/uncertain cells bordering the cluster (Eq. 7's first term; 0 on a plain observation
-    map, where unknown is exactly 0.5).
+    ``target`` (inf when no cell of the cluster is reachable; in an explorer's ``last_clusters``
+    exact for the chosen cluster and any as cheap, a lower bound for the others); ``uncertainty``
+    the mean |0.5 − M| over the unknown/uncertain cells bordering the cluster (Eq. 7's first term;
+    0 on a plain observation map, where unknown is exactly 0.5); ``origin`` the map cell of
+    ``labels[0, 0]`` (clusters found in a window of the map).
     """
 
     labels: np.ndarray  # int32 H×W, 0 = no frontier (dropped small clusters keep their labels)

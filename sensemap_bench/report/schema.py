@@ -45,6 +45,10 @@ TAG_SOURCE_RUN = "source_run_id"
 TAG_PREDICTOR_RUN = "predictor_run_id"
 #: ... and one with the ground truth as its "model" (an upper bound, not the paper's SenseMap) says so.
 TAG_PREDICTOR_ORACLE = "predictor_oracle"
+#: a model trained for the SenseMap explorer (``+tags.purpose=explorer``, e.g. ``make demo``'s longer
+#: budget): the explore task prefers it; the model tables leave it out, their rows share one budget
+TAG_PURPOSE = "purpose"
+PURPOSE_EXPLORER = "explorer"
 
 
 def frozen(d: Mapping[str, str] | None = None) -> Mapping[str, str]:
@@ -135,7 +139,8 @@ def train_row(model: str, loss: str | None, label: str, row_id: str | None = Non
     command = TRAIN_CMD.format(study="{study}", model=model, loss=loss)
     if loss is None:  # LaMa trains with its own protocol: no loss override
         command = command.replace(" loss=None", "")
-    return Row(row_id or (model if loss is None else f"{model}/{loss}"), label, frozen(filters), command)
+    return Row(row_id or (model if loss is None else f"{model}/{loss}"), label, frozen(filters), command,
+               exclude=frozen({TAG_PURPOSE: PURPOSE_EXPLORER}))
 
 
 def explore_row(explorer: str, label: str) -> Row:

@@ -28,7 +28,7 @@ from sensemap_bench.train.evaluation import EvalSettings, evaluate_predictor, lo
 
 log = logging.getLogger(__name__)
 
-COPIED_TAGS = ("model", "loss", "dataset", "experiment", "scale", "protocol", "weights")
+COPIED_TAGS = ("model", "loss", "dataset", "experiment", "scale", "protocol", "weights", "purpose")
 CONFIG_ARTIFACT = "config/config.yaml"
 
 

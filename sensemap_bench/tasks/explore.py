@@ -27,6 +27,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from sensemap_bench.explore.episode import EpisodeResult, EpisodeSettings, run_episode
 from sensemap_bench.explore.metrics import SUMMARY_KEYS, aggregate, coverage_on_grid, time_grid
+from sensemap_bench.report.schema import PURPOSE_EXPLORER, TAG_PURPOSE
 from sensemap_bench.world.types import Pose
 
 log = logging.getLogger(__name__)
@@ -130,7 +131,8 @@ def build_explorer(explorer_cfg: DictConfig | dict, ws: WorldSettings, predictor
 
 
 def resolve_predictor_source(explorer_cfg: DictConfig, tracking_uri: str) -> dict:
-    """run_id/checkpoint given, or else the latest finished training run of ``model_name`` at this scale."""
+    """run_id/checkpoint given, or else the latest finished training run of ``model_name`` at this scale,
+    preferring runs tagged ``purpose=explorer`` (trained for exploration, e.g. by ``make demo``)."""
     p = explorer_cfg.predictor
     if p.get("oracle"):
         return {"oracle": True}
@@ -145,7 +147,13 @@ def resolve_predictor_source(explorer_cfg: DictConfig, tracking_uri: str) -> dic
     flt = f"tags.task = 'train' and tags.model = '{p.model_name}' and attributes.status = 'FINISHED'"
     if p.get("scale"):
         flt += f" and tags.scale = '{p.scale}'"
-    runs = client.search_runs(exps, filter_string=flt, order_by=["attributes.start_time DESC"], max_results=1)
+    # a model trained for the explorer (tag purpose=explorer) first, else any
+    runs = []
+    for extra in (f" and tags.{TAG_PURPOSE} = '{PURPOSE_EXPLORER}'", ""):
+        runs = client.search_runs(exps, filter_string=flt + extra, order_by=["attributes.start_time DESC"],
+                                  max_results=1)
+        if runs:
+            break
     if not runs:
         raise ValueError(f"explorer.predictor: no finished train run of model {p.model_name!r} in {tracking_uri}; "
                          "train one or set explorer.predictor.run_id / .checkpoint")

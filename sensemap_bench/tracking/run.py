@@ -307,7 +307,9 @@ def log_provenance(
     overrides: list[str],
 ) -> None:
     """Tags (task, choices, git, version, sweep), the flattened config as params, config YAML artifacts."""
+    # the user's own tags (``+tags.<key>=<value>``) first: the harness's own ones always win
     tags = {
+        **{str(k): str(v) for k, v in (cfg.get("tags") or {}).items()},
         "task": task,
         **{
             g: choices.get(g, "")

@@ -54,3 +54,29 @@ def test_explore_task_logs_rows_curves_pngs_and_oracle_beats_frontier(tmp_path, 
     # the same maps and starts; the perfect predictor explores sooner and reconstructs the free space
     assert oracle["exploration_time_s_mean"] < base["exploration_time_s_mean"]
     assert oracle["ra_mean"] >= 0.99 and oracle["predictions_mean"] > 0
+
+
+def test_predictor_source_prefers_a_model_trained_for_the_explorer(tmp_path):
+    from omegaconf import OmegaConf
+
+    from sensemap_bench.tasks.explore import resolve_predictor_source
+
+    uri = f"sqlite:///{tmp_path / 'store.db'}"
+    client = MlflowClient(uri)
+    exp = client.create_experiment("e", artifact_location=str(tmp_path / "art"))
+
+    def train_run(**tags):
+        run = client.create_run(exp, tags={"task": "train", "model": "sensemapnet", "scale": "demo", **tags})
+        client.set_terminated(run.info.run_id, "FINISHED")
+        return run.info.run_id
+
+    cfg = OmegaConf.create({"predictor": {"model_name": "sensemapnet", "scale": "demo"}})
+    plain = train_run()
+    assert resolve_predictor_source(cfg, uri) == {"run_id": plain}
+    tagged = train_run(purpose="explorer")
+    newest_plain = train_run()
+    assert resolve_predictor_source(cfg, uri) == {"run_id": tagged}  # not the newer untagged one
+    assert newest_plain != tagged
+    cfg.predictor.scale = "paper"
+    with pytest.raises(ValueError, match="no finished train run of model 'sensemapnet'"):
+        resolve_predictor_source(cfg, uri)

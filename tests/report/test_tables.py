@@ -249,3 +249,16 @@ def test_exploration_notes_compare_with_the_frontier(tables):
     assert notes[0] == ("SenseMap vs Frontier-base: exploration time -40.0% (paper -46.5%); "
                         "coverage 0.890 vs 0.930 (paper 0.880 vs 0.910).")
     assert notes[1].startswith("SenseMapLarge vs Frontier-base: exploration time -35.0% (paper —)")
+
+
+def test_explorer_purpose_runs_stay_out_of_the_model_tables():
+    import pandas as pd
+
+    row = schema.train_row("sensemapnet", "mix", "SenseMapNet + hybrid")
+    frame = pd.DataFrame([
+        {"run_id": "longer", "tags.task": "train", "tags.model": "sensemapnet", "tags.loss": "mix",
+         "tags.purpose": schema.PURPOSE_EXPLORER},
+        {"run_id": "table", "tags.task": "train", "tags.model": "sensemapnet", "tags.loss": "mix",
+         "tags.purpose": None},
+    ])
+    assert list(query.candidates(frame, "train", row.filters, row.exclude).run_id) == ["table"]
