@@ -346,7 +346,25 @@ def install_sigterm():
             return
         raise Terminated(f"signal {signum}")
 
-    return signal.signal(signal.SIGTERM, handler)
+    global _FORK_HOOKED
+    if not _FORK_HOOKED:
+        # A forked child gets the default action at once: the handler above only runs when the
+        # kernel hands SIGTERM to the child's main thread, and a pool worker blocked on its task
+        # queue while a torch/numba thread takes the signal would never exit (Pool.terminate hangs).
+        os.register_at_fork(after_in_child=_default_sigterm_in_child)
+        _FORK_HOOKED = True
+    previous = signal.signal(signal.SIGTERM, handler)
+    _HANDLERS.add(handler)
+    return previous
+
+
+_FORK_HOOKED = False
+_HANDLERS: set = set()
+
+
+def _default_sigterm_in_child() -> None:
+    if signal.getsignal(signal.SIGTERM) in _HANDLERS:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def restore_sigterm(previous) -> None:
