@@ -135,9 +135,16 @@ def load_predictor(run_id: str | None = None, checkpoint: str | Path | None = No
     if mcfg is None:
         raise ValueError(f"load_predictor: no model config in {path} hyper_parameters nor in its run; pass model_cfg")
     model = build_model(dict(mcfg))
-    missing, _ = model.load_state_dict(_strip_state(ckpt["state_dict"]), strict=False)
-    if missing:
-        raise KeyError(f"load_predictor: {path} lacks weights for {missing[:5]}")
+    name = mcfg.get("name", mcfg["_target_"])
+    try:
+        missing, unexpected = model.load_state_dict(_strip_state(ckpt["state_dict"]), strict=False)
+    except RuntimeError as exc:  # same names, other shapes: one line naming the first one
+        first = next((ln.strip() for ln in str(exc).splitlines() if "size mismatch" in ln), str(exc).splitlines()[0])
+        raise ValueError(f"load_predictor: {path} does not fit model {name!r} ({first}); "
+                         "a checkpoint of another model or size?") from None
+    if missing or unexpected:
+        raise ValueError(f"load_predictor: {path} does not fit model {name!r}: missing {list(missing[:3])}, "
+                         f"unexpected {list(unexpected[:3])} (a checkpoint of another model?)")
     size = _input_px(full_cfg, mcfg, hparams)
     log.info("predictor %s from %s, input %d px", mcfg.get("name", mcfg["_target_"]), path, size)
     return ModelPredictor(model, size, device=device)

@@ -55,3 +55,30 @@ def test_load_errors_name_the_problem(tmp_path):
     with pytest.raises(ValueError, match="no model config"):
         load_predictor(checkpoint=tmp_path / "nocfg.ckpt")
     assert load_predictor(checkpoint=tmp_path / "nocfg.ckpt", model_cfg=CFG).input_px == 16
+
+
+class Wider(Tiny):
+    def __init__(self, img_size: int = 16):
+        super().__init__(img_size)
+        self.conv = nn.Conv2d(3, 2, 1)
+
+
+class Other(MapPredictor):
+    def __init__(self, img_size: int = 16):
+        super().__init__()
+        self.head = nn.Conv2d(3, 1, 3, padding=1)
+        self.img_size = img_size
+
+    def forward(self, x):
+        return self.head(x)
+
+
+@pytest.mark.parametrize("target, needle", [
+    ("tests.explore.test_predictor.Wider", r"does not fit model 'other'.*size mismatch for conv\.weight"),
+    ("tests.explore.test_predictor.Other", r"does not fit model 'other': missing \['head\.weight'.*unexpected \['conv"),
+])
+def test_checkpoint_of_another_model_is_named(tmp_path, target, needle):
+    path = tmp_path / "best.ckpt"
+    torch.save({"state_dict": tiny_state(), "hyper_parameters": {"model_cfg": CFG}}, path)
+    with pytest.raises(ValueError, match=needle):
+        load_predictor(checkpoint=path, model_cfg={"name": "other", "_target_": target, "img_size": 16})
