@@ -251,7 +251,7 @@ def build_dataset(cfg: DictConfig, progress: bool = True, workers: int | None = 
         for stale in shards_dir.glob(f"{TMP_PREFIX}*"):  # left by a crash: never half a shard
             shutil.rmtree(stale, ignore_errors=True)
         ratio = float(cfg.dataset.train_ratio)
-        jobs = (replace(j, split=split_of(j.index, ratio)) for j in iter_jobs(cfg))
+        jobs = (replace(j, split=split_of(j.source_index, ratio)) for j in iter_jobs(cfg))
         selected: list[layout.SampleRecord] = []
         used: list[MapJob] = []
         reused, seen_grids = 0, set()

@@ -100,6 +100,9 @@ class MapJob:
     map_id: str
     plan: Any = None  # the FloorPlan (None once the job is only bookkeeping)
     split: str = "train"
+    #: position among the maps of its own source: the split is decided on it, so each source keeps
+    #: the ratio (interleaved 1:1, a global position would put every test map in one source)
+    source_index: int = 0
 
     @property
     def key(self) -> str:
@@ -136,16 +139,18 @@ def _sources(cfg: DictConfig) -> list[Any]:
 def iter_jobs(cfg: DictConfig) -> Iterator[MapJob]:
     """Floor plans in build order: each source in its own fixed order, several sources interleaved
     round-robin (so a capped build draws from all of them). Lazy: plans are loaded as needed."""
-    iters = [iter(s) for s in _sources(cfg)]
+    iters = list(enumerate(iter(s) for s in _sources(cfg)))
+    counts = [0] * len(iters)
     index = 0
     while iters:
         alive = []
-        for it in iters:
+        for k, it in iters:
             plan = next(it, None)
             if plan is None:
                 continue
-            alive.append(it)
-            yield MapJob(index, str(plan.source), str(plan.id), plan)
+            alive.append((k, it))
+            yield MapJob(index, str(plan.source), str(plan.id), plan, source_index=counts[k])
+            counts[k] += 1
             index += 1
         iters = alive
 

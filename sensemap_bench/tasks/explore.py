@@ -61,24 +61,23 @@ class WorldSettings:
 
 
 def test_worlds(cfg: DictConfig, ws: WorldSettings, n_maps: int) -> list:
-    """The first ``n_maps`` maps of the dataset's test split, rasterised (WorldMap objects)."""
-    from hydra.utils import instantiate
+    """The first ``n_maps`` maps of the dataset's test split, rasterised (WorldMap objects).
 
+    The maps, their order and their split are the dataset builder's (``iter_jobs``, several sources
+    interleaved; ``split_of``; the configured fallback when a source folder is missing), so the
+    explorers run on maps the predictor was never trained on."""
+    from sensemap_bench.data.builder import split_of
+    from sensemap_bench.data.identity import resolve_fallback
+    from sensemap_bench.data.simulate import iter_jobs
     from sensemap_bench.world.raster import rasterize
 
-    source = instantiate(cfg.dataset.source)
+    cfg = resolve_fallback(cfg)
     ratio = float(cfg.dataset.get("train_ratio", 0.75))
-    try:
-        from sensemap_bench.data.builder import split_of
-    except ImportError:  # pragma: no cover - builder not importable: same rule, local copy
-        def split_of(i: int, r: float) -> str:
-            t = 1.0 - r
-            return "test" if np.floor((i + 1) * t + 1e-9) > np.floor(i * t + 1e-9) else "train"
     worlds = []
-    for i, plan in enumerate(source):
-        if split_of(i, ratio) != "test":
+    for job in iter_jobs(cfg):
+        if split_of(job.source_index, ratio) != "test":
             continue
-        world = rasterize(plan, ws.meters_per_pixel, ws.robot_radius_px)
+        world = rasterize(job.plan, ws.meters_per_pixel, ws.robot_radius_px)
         if not world.start_mask.any():
             log.warning("map %s has no valid start for radius %.1f px; skipped", world.map_id, ws.robot_radius_px)
             continue

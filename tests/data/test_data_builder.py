@@ -164,3 +164,27 @@ def test_real_kth_and_houseexpo_plans(tmp_path):
     records = layout.read_manifest(report.path / layout.MANIFEST)
     assert {r.source for r in records} == {"kth", "houseexpo"}
     layout.validate_dataset(report.path)
+
+
+def test_interleaved_sources_each_keep_the_split_ratio(tmp_path):
+    """KTH + HouseExpo are interleaved 1:1; a split on the global position would send every test map
+    to one source (test positions 3, 7, 11, ... are all odd). Each source keeps its own 75/25."""
+    from collections import Counter
+
+    from sensemap_bench.data.simulate import iter_jobs
+
+    from omegaconf import OmegaConf
+
+    cfg = tiny_cfg(tmp_path)
+    OmegaConf.set_struct(cfg, False)
+    cfg.dataset.source = [{"_target_": "sensemap_bench.world.sources.ProceduralSource", "n_plans": 8, "seed": s,
+                           "kinds": [kind]} for s, kind in ((0, "office"), (1, "apartment"))]
+    jobs = list(iter_jobs(cfg))
+    assert [j.map_id.split("-")[0] for j in jobs[:4]] == ["office", "apartment", "office", "apartment"]
+    tests = Counter(j.map_id.split("-")[0] for j in jobs if builder.split_of(j.source_index, 0.75) == "test")
+    assert tests == {"office": 2, "apartment": 2}
+
+    from sensemap_bench.tasks.explore import WorldSettings, test_worlds
+
+    worlds = test_worlds(cfg, WorldSettings.from_cfg(cfg), 4)
+    assert sorted(w.map_id.split("-")[0] for w in worlds) == ["apartment", "apartment", "office", "office"]
