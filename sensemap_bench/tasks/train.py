@@ -13,6 +13,7 @@ Protocols: ``supervised`` (``loss=`` applies, ``train.module.MapPredictionModule
 from __future__ import annotations
 
 import logging
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +30,10 @@ from sensemap_bench.train.module import MapPredictionModule, load_weights
 from sensemap_bench.train.schedule import OptimSettings
 
 log = logging.getLogger(__name__)
+
+# The frozen loss and metric networks (VGG16, LPIPS, Inception) are in eval mode on purpose; Lightning
+# warns about every such module at each fit start.
+warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode at the start of training")
 
 #: Models whose own training protocol ``trainer.protocol: auto`` selects (by ``model._target_``).
 NATIVE_PROTOCOLS: dict[str, str] = {"baselines.lama_fourier.LamaFourier": "lama"}
