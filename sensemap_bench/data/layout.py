@@ -180,24 +180,23 @@ def _read_bytes(path: Path) -> bytes:
         raise LayoutError(path, "file is missing") from None
 
 
-def read_obs(path: str | Path, size: tuple[int, int] | None = None) -> np.ndarray:
-    """A validated observation image (H×W×3 uint8, BGR one-hot)."""
+def _read_checked(path: str | Path, check, size: tuple[int, int] | None) -> np.ndarray:
     path = Path(path)
     img = decode_png(path, _read_bytes(path))
-    fault = check_obs_image(img, size)
+    fault = check(img, size)
     if fault:
         raise LayoutError(path, fault)
     return img
+
+
+def read_obs(path: str | Path, size: tuple[int, int] | None = None) -> np.ndarray:
+    """A validated observation image (H×W×3 uint8, BGR one-hot)."""
+    return _read_checked(path, check_obs_image, size)
 
 
 def read_gt(path: str | Path, size: tuple[int, int] | None = None) -> np.ndarray:
     """A validated ground-truth image (H×W uint8, 0/255)."""
-    path = Path(path)
-    img = decode_png(path, _read_bytes(path))
-    fault = check_gt_image(img, size)
-    if fault:
-        raise LayoutError(path, fault)
-    return img
+    return _read_checked(path, check_gt_image, size)
 
 
 def obs_path(root: Path, split: str, name: str) -> Path:

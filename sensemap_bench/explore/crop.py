@@ -63,10 +63,6 @@ class Bounds:
     def empty(self) -> bool:
         return self.r0 >= self.r1 or self.c0 >= self.c1
 
-    @property
-    def origin(self) -> tuple[int, int]:
-        return self.r0, self.c0
-
     def union(self, other: Bounds | None) -> Bounds:
         if other is None or other.empty:
             return self

@@ -182,7 +182,9 @@ def run_episode(
     grid = world.grid
     mpp = float(world.meters_per_pixel)
     radius = float(world.robot_radius_px)
-    robot = Robot(radius, clearance=getattr(world, "clearance", None))
+    robot = Robot(radius)
+    if getattr(world, "clearance", None) is not None:
+        robot.use_clearance(grid, world.clearance)
     if not robot.is_free(grid, start.x, start.y):
         raise ValueError(f"{world.map_id}: start pose {start} collides with the map (radius {radius} px)")
     region = explorable_region(grid, start)

@@ -108,15 +108,20 @@ class AtomicCheckpointIO(CheckpointIO):
         Path(path).unlink(missing_ok=True)
 
 
-def read_checkpoint(path: Path) -> dict[str, Any]:
-    """Load a Lightning checkpoint on CPU; ``CheckpointError`` naming the file if it is not a complete one."""
+def _load(path: Path) -> Any:
+    """``torch.load`` on CPU; ``CheckpointError`` naming the file when it cannot be read."""
     try:
         # Our own files (optimizer states, loop state): not an untrusted download.
-        ckpt = torch.load(path, map_location="cpu", weights_only=False)
+        return torch.load(path, map_location="cpu", weights_only=False)
     except Exception as exc:  # noqa: BLE001 - truncated zip, bad pickle, ...: one line naming the file
         raise CheckpointError(
             f"{path}: unreadable checkpoint ({type(exc).__name__}: {_first_line(exc)})"
         ) from None
+
+
+def read_checkpoint(path: Path) -> dict[str, Any]:
+    """Load a Lightning checkpoint on CPU; ``CheckpointError`` naming the file if it is not a complete one."""
+    ckpt = _load(path)
     if not isinstance(ckpt, dict):
         raise CheckpointError(f"{path}: expected a checkpoint dict, got {type(ckpt).__name__}")
     missing = [k for k in REQUIRED_KEYS if k not in ckpt]
@@ -193,10 +198,7 @@ def export_weights(src: Path, dst: Path) -> Path:
 def load_model_weights(path: Path) -> dict[str, torch.Tensor]:
     """The LightningModule ``state_dict`` stored in checkpoint ``path``, a full training checkpoint or a
     weights-only export (for evaluation); ``CheckpointError`` naming the file otherwise."""
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as exc:  # noqa: BLE001 - one line naming the file
-        raise CheckpointError(f"{path}: unreadable checkpoint ({type(exc).__name__}: {_first_line(exc)})") from None
+    ckpt = _load(path)
     if not isinstance(ckpt, dict) or not isinstance(ckpt.get("state_dict"), dict):
         raise CheckpointError(f"{path}: not a checkpoint with model weights (no 'state_dict')")
     return ckpt["state_dict"]

@@ -19,25 +19,22 @@ class Robot:
     """A disk of ``radius_px``. A position is free when no obstacle cell centre lies within the radius
     (and the position is on the map); a segment is free when every point along it is."""
 
-    def __init__(self, radius_px: float, clearance: np.ndarray | None = None):
-        """``clearance``: the grid's clearance map when the caller already has it (``WorldMap.clearance``)."""
+    def __init__(self, radius_px: float):
         if radius_px < 0:
             raise ValueError(f"Robot.radius_px: expected >= 0, got {radius_px}")
         self.radius_px = float(radius_px)
         self._cache_key: int | None = None
-        self._clearance: np.ndarray | None = clearance
-        self._given = clearance is not None
+        self._clearance: np.ndarray | None = None
 
     def clearance(self, grid: np.ndarray) -> np.ndarray:
         """Distance (px) from each cell centre to the nearest obstacle cell centre (cached per grid)."""
-        if self._given and self._clearance is not None and self._clearance.shape == grid.shape:
-            return self._clearance
-        key = id(grid)
-        if self._cache_key != key or self._clearance is None or self._clearance.shape != grid.shape:
-            self._clearance = clearance_map(grid)
-            self._cache_key = key
-            self._given = False
+        if self._cache_key != id(grid) or self._clearance is None or self._clearance.shape != grid.shape:
+            self.use_clearance(grid, clearance_map(grid))
         return self._clearance
+
+    def use_clearance(self, grid: np.ndarray, clearance: np.ndarray) -> None:
+        """Take ``grid``'s clearance map as already computed (``WorldMap.clearance``: once per map)."""
+        self._cache_key, self._clearance = id(grid), clearance
 
     def is_free(self, grid: np.ndarray, x: float, y: float) -> bool:
         ok = self.free_points(grid, np.array([[x, y]], dtype=np.float64))
