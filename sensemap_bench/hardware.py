@@ -111,8 +111,9 @@ def bf16_probe() -> Bf16Probe:
     flags = tuple(f for f in BF16_FLAGS if f in cpu_flags())
     path = _cache_file()
     try:
-        return Bf16Probe(**json.loads(path.read_text()))
-    except (OSError, ValueError, TypeError):
+        data = json.loads(path.read_text())
+        return Bf16Probe(flags=tuple(data["flags"]), fp32_ms=float(data["fp32_ms"]), bf16_ms=float(data["bf16_ms"]))
+    except (OSError, ValueError, TypeError, KeyError):
         pass
     fp32_ms, bf16_ms = _measure() if flags else (1.0, float("inf"))
     probe = Bf16Probe(flags=flags, fp32_ms=fp32_ms, bf16_ms=bf16_ms)
