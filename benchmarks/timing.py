@@ -6,11 +6,15 @@ interleaved so that load from other processes hits all sides alike.
     t["ours"].best_ms, t["ours"].median_ms, t["ours"].repeats
 
 Every comparison in ``benchmarks/`` goes through :func:`interleaved` (a test checks it), and every JSON
-records :func:`settings` of what it compared plus ``sensemap_bench.hardware.cpu_summary()``.
+records :func:`settings` of what it compared plus ``sensemap_bench.hardware.cpu_summary()``;
+:func:`ratio` divides two sides only when they were timed alike. Memory: :func:`in_fresh_process`
+runs one job in a new interpreter and returns its own peak RSS.
 """
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 import resource
 import statistics
 import sys
@@ -55,6 +59,15 @@ def interleaved(fns: dict[str, Callable[[], Any]], repeats: int, warmup: int) ->
             for n in fns}
 
 
+def ratio(timings: dict[str, Timing], ref: str, ours: str, stat: str = "best_ms") -> float:
+    """``ref / ours`` on ``stat``; refuses sides timed under different repeats or warm-up."""
+    a, b = timings[ref], timings[ours]
+    if (a.repeats, a.warmup) != (b.repeats, b.warmup):
+        raise ValueError(f"ratio {ref}/{ours}: timed with repeats/warm-up {a.repeats}/{a.warmup} "
+                         f"and {b.repeats}/{b.warmup}; a ratio needs the same for both")
+    return getattr(a, stat) / getattr(b, stat)
+
+
 def settings(timings: dict[str, Timing]) -> dict[str, dict[str, int]]:
     """``{"repeats": {name: n}, "warmup": {name: n}}`` for a benchmark JSON."""
     return {"repeats": {n: t.repeats for n, t in timings.items()},
@@ -65,3 +78,43 @@ def peak_rss_mb(children: bool = False) -> float:
     """Peak resident memory of this process (or of its waited-for children) in MiB (Linux: ru_maxrss in KiB)."""
     who = resource.RUSAGE_CHILDREN if children else resource.RUSAGE_SELF
     return resource.getrusage(who).ru_maxrss / 1024.0
+
+
+def _rss_now_mb() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def _child(conn, fn: Callable[..., Any], args: tuple) -> None:
+    try:
+        start = _rss_now_mb()
+        out = fn(*args)
+        conn.send((True, out, {"peak_rss_mb": peak_rss_mb(), "start_rss_mb": start,
+                               "children_peak_rss_mb": peak_rss_mb(children=True)}))
+    except BaseException as exc:  # noqa: BLE001 - reported to the parent, which raises
+        conn.send((False, f"{type(exc).__name__}: {exc}", None))
+    finally:
+        conn.close()
+
+
+def in_fresh_process(fn: Callable[..., Any], *args: Any) -> tuple[Any, dict[str, float]]:
+    """``fn(*args)`` in a freshly spawned interpreter, so that its peak RSS is its own (a process's
+    peak never goes down, and a forked child starts with its parent's pages). Returns fn's result
+    (picklable) and ``peak_rss_mb`` (the child's peak), ``start_rss_mb`` (its RSS when fn began:
+    interpreter + imports) and ``children_peak_rss_mb`` (the largest of the child's own waited-for
+    children, e.g. pool workers). ``fn`` must be importable (a module-level function)."""
+    ctx = multiprocessing.get_context("spawn")
+    recv, send = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_child, args=(send, fn, args))
+    proc.start()
+    send.close()
+    try:
+        ok, out, mem = recv.recv()
+    except EOFError:
+        proc.join()
+        raise RuntimeError(f"in_fresh_process({getattr(fn, '__name__', fn)}): child died, exit code "
+                           f"{proc.exitcode}") from None
+    proc.join()
+    if not ok:
+        raise RuntimeError(f"in_fresh_process({getattr(fn, '__name__', fn)}): {out}")
+    return out, {k: round(v, 1) for k, v in mem.items()}
