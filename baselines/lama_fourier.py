@@ -30,6 +30,7 @@ import torch
 from torch import nn
 
 from sensemap_bench.models.base import MapPredictor
+from sensemap_bench.models.inference import ConvReLU, fold_into_sum
 
 Pair = tuple[torch.Tensor, torch.Tensor | None]
 
@@ -54,6 +55,15 @@ class FourierUnit(nn.Module):
         f = f.float().reshape(b, c, 2, h, wf).permute(0, 1, 3, 4, 2).contiguous()
         out = torch.fft.irfftn(torch.view_as_complex(f), s=(h, w), dim=(-2, -1), norm="ortho")
         return out.to(x.dtype)
+
+    def fold_batchnorm_(self, fuse_relu: bool) -> None:
+        """Inference preparation (``sensemap_bench.models.inference.fold_batchnorm``): BN into the 1×1
+        conv, and with ``fuse_relu`` conv + ReLU as one ``ConvReLU`` kernel."""
+        if isinstance(self.bn, nn.BatchNorm2d):
+            fold_into_sum(self.bn, [self.conv])
+            self.bn = nn.Identity()
+        if fuse_relu and isinstance(self.conv, nn.Conv2d):
+            self.conv, self.act = ConvReLU(self.conv), nn.Identity()
 
 
 class SpectralTransform(nn.Module):
@@ -130,6 +140,18 @@ class FFCBNAct(nn.Module):
                 out_g = out_g + self.g2g(x_g)
             out_g = self.act(self.bn_g(out_g))
         return out_l, out_g
+
+    def fold_batchnorm_(self, fuse_relu: bool) -> None:
+        """Inference preparation (``sensemap_bench.models.inference.fold_batchnorm``): each part's BN
+        acts on a sum of paths (local: l2l + g2l; global: l2g + the spectral transform, whose last op
+        is a 1×1 conv), so it folds into every conv of that sum. The ReLU follows the sum: no fusion."""
+        if isinstance(self.bn_l, nn.BatchNorm2d):
+            fold_into_sum(self.bn_l, [c for c in (self.l2l, self.g2l) if c is not None])
+            self.bn_l = nn.Identity()
+        if isinstance(self.bn_g, nn.BatchNorm2d):
+            last = [self.g2g.conv2] if self.g2g is not None else []
+            fold_into_sum(self.bn_g, [c for c in (self.l2g,) if c is not None] + last)
+            self.bn_g = nn.Identity()
 
 
 class FFCResBlock(nn.Module):

@@ -20,13 +20,25 @@ from torch import nn
 
 @torch.no_grad()
 def _fold(conv: nn.Conv2d | nn.ConvTranspose2d, bn: nn.BatchNorm2d) -> None:
+    fold_into_sum(bn, [conv])
+
+
+@torch.no_grad()
+def fold_into_sum(bn: nn.BatchNorm2d, convs: list[nn.Conv2d | nn.ConvTranspose2d]) -> None:
+    """Fold eval-mode ``bn`` into the (transposed) convs whose outputs are summed before it:
+    ``bn(Σ conv_i(x_i)) = Σ (s·conv_i)(x_i) + t``, so every conv is scaled and the shift goes onto the
+    first one's bias. For modules with such sums (LaMa's FFC), through their ``fold_batchnorm_``."""
     scale = bn.weight / torch.sqrt(bn.running_var + bn.eps)
     shift = bn.bias - bn.running_mean * scale
-    bias = conv.bias if conv.bias is not None else torch.zeros_like(bn.running_mean)
-    # Output channels are dim 0 of a conv weight, dim 1 of a transposed conv's (groups == 1).
-    shape = (-1, 1, 1, 1) if isinstance(conv, nn.Conv2d) else (1, -1, 1, 1)
-    conv.weight.mul_(scale.reshape(shape))
-    conv.bias = nn.Parameter(bias * scale + shift)
+    for i, conv in enumerate(convs):
+        if conv.groups != 1 or conv.out_channels != bn.num_features:
+            raise ValueError(f"fold_into_sum: {conv} does not feed {bn} channel for channel")
+        bias = conv.bias if conv.bias is not None else torch.zeros_like(bn.running_mean)
+        # Output channels are dim 0 of a conv weight, dim 1 of a transposed conv's (groups == 1).
+        shape = (-1, 1, 1, 1) if isinstance(conv, nn.Conv2d) else (1, -1, 1, 1)
+        conv.weight.mul_(scale.reshape(shape))
+        if i == 0 or conv.bias is not None:
+            conv.bias = nn.Parameter(bias * scale + (shift if i == 0 else 0.0))
 
 
 def _onednn_pointwise_available() -> bool:
@@ -85,7 +97,9 @@ class ConvReLU(nn.Module):
 def fold_batchnorm(model: nn.Module, fuse_relu: bool = False) -> nn.Module:
     """An eval-mode copy of ``model`` with every BatchNorm2d that directly follows a (transposed) conv
     inside an ``nn.Sequential`` folded into it (replaced by Identity); with ``fuse_relu`` a
-    conv (+ folded BN) + ReLU triple also becomes one ``ConvReLU``. The original is untouched."""
+    conv (+ folded BN) + ReLU triple also becomes one ``ConvReLU``. Modules whose batch norms sit
+    elsewhere fold them in their own ``fold_batchnorm_(fuse_relu)`` (called on every module that has
+    one), so every model gets the same preparation. The original is untouched."""
     model = copy.deepcopy(model).eval()
     fuse_relu = fuse_relu and _onednn_pointwise_available()
     for seq in [m for m in model.modules() if isinstance(m, nn.Sequential)]:
@@ -102,6 +116,10 @@ def fold_batchnorm(model: nn.Module, fuse_relu: bool = False) -> nn.Module:
                         and conv.padding_mode == "zeros" and not isinstance(conv.padding, str)):
                     seq[i] = ConvReLU(conv)
                     seq[i + 2] = nn.Identity()
+    for m in list(model.modules()):
+        hook = getattr(m, "fold_batchnorm_", None)
+        if callable(hook):
+            hook(fuse_relu)
     return model
 
 

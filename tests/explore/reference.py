@@ -137,3 +137,71 @@ def cluster_summary_ref(prob, free, unknown, dist):
         target = best[1] if best else (-1, -1)
         out[frozenset(comp)] = (len(comp), cen, target, dist[target] if best else math.inf, float(np.mean(per_cell)))
     return out
+
+
+def find_clusters_scipy(prob, free, unknown, dist, w_prob, w_dis, meters_per_pixel):
+    """``find_clusters`` + the Eq. 7 choice the way a scipy user would write them: whole-map
+    ``scipy.ndimage`` calls (binary dilation for frontier cells, ``label`` for 8-connected clusters,
+    ``sum_labels`` / ``center_of_mass`` / ``mean`` / ``minimum`` per cluster). The strong vectorised
+    reference of ``benchmarks/explore.py``; a dict of the full outputs, clusters in label order.
+    The target is the reachable cell nearest the centroid, ties to the first cell in raster order."""
+    from scipy import ndimage
+
+    k8 = np.ones((3, 3), bool)
+    ring = k8.astype(np.float64)
+    ring[1, 1] = 0.0
+    front = free & ndimage.binary_dilation(unknown, structure=k8)
+    labels, n = ndimage.label(front, structure=k8)
+    idx = np.arange(1, n + 1)
+    if n == 0:
+        e = np.zeros(0)
+        return {"frontier": front, "labels": labels, "size": e.astype(np.int64), "centroid": e.reshape(0, 2),
+                "target": e.reshape(0, 2).astype(np.int64), "dist": e, "uncertainty": e,
+                "chosen": np.array([-1, -1])}
+    size = ndimage.sum_labels(front, labels, idx).astype(np.int64)
+    centroid = np.asarray(ndimage.center_of_mass(front, labels, idx), np.float64).reshape(n, 2)
+    dev = np.where(unknown, np.abs(0.5 - prob.astype(np.float64)), 0.0)
+    per_cell = (ndimage.correlate(dev, ring, mode="constant")
+                / np.maximum(ndimage.correlate(unknown.astype(np.float64), ring, mode="constant"), 1.0))
+    uncertainty = np.asarray(ndimage.mean(per_cell, labels, idx), np.float64).reshape(n)
+    rr, cc = np.nonzero(front)
+    lab = labels[rr, cc]
+    d2 = np.full(front.shape, np.inf)
+    d2[rr, cc] = np.where(np.isfinite(dist[rr, cc]),
+                          (rr - centroid[lab - 1, 0]) ** 2 + (cc - centroid[lab - 1, 1]) ** 2, np.inf)
+    best = np.asarray(ndimage.minimum(d2, labels, idx), np.float64).reshape(n)
+    reach = np.isfinite(best)
+    hit = np.flatnonzero(front & (d2 == np.where(reach, best, -1.0)[labels - 1]))
+    hit_lab, first = np.unique(labels.ravel()[hit], return_index=True)
+    target = np.full((n, 2), -1, np.int64)
+    target[hit_lab - 1] = np.stack(np.divmod(hit[first], front.shape[1]), axis=1)
+    tdist = np.where(reach, dist[target[:, 0], target[:, 1]], np.inf)
+    cost = w_prob * uncertainty + w_dis * tdist * meters_per_pixel
+    chosen = target[int(np.argmin(cost))] if n and np.isfinite(cost).any() else np.array([-1, -1])
+    return {"frontier": front, "labels": labels, "size": size, "centroid": centroid, "target": target,
+            "dist": tdist, "uncertainty": uncertainty, "chosen": chosen}
+
+
+def same_clusters(ours, ref) -> str | None:
+    """None when a ``Clusters`` (all clusters kept) and ``find_clusters_scipy``'s dict describe the
+    same clusters (the same cells, sizes, centres, targets, distances, uncertainty), else what differs.
+    Labels may be numbered differently: clusters are matched through their cells."""
+    front = ours.labels > 0
+    if not np.array_equal(front, ref["frontier"]):
+        return "frontier cells differ"
+    if ours.n != len(ref["size"]):
+        return f"{ours.n} clusters, reference {len(ref['size'])}"
+    a, b = ours.labels[front], ref["labels"][front]
+    pairs = np.unique(np.stack([a, b], axis=1), axis=0)
+    if len(pairs) != ours.n or len(np.unique(pairs[:, 1])) != ours.n:
+        return "cluster cells differ"
+    to_ref = np.empty(ours.labels.max() + 1, np.int64)
+    to_ref[pairs[:, 0]] = pairs[:, 1] - 1
+    j = to_ref[ours.ids]
+    checks = {"size": np.array_equal(ours.size, ref["size"][j]),
+              "centroid": np.allclose(ours.centroid, ref["centroid"][j], rtol=0, atol=1e-9),
+              "target": np.array_equal(ours.target, ref["target"][j]),
+              "dist": np.array_equal(ours.dist, ref["dist"][j]),
+              "uncertainty": np.allclose(ours.uncertainty, ref["uncertainty"][j], rtol=0, atol=1e-12)}
+    bad = [k for k, ok in checks.items() if not ok]
+    return f"cluster {', '.join(bad)} differ" if bad else None

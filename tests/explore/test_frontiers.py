@@ -4,7 +4,10 @@ import numpy as np
 import pytest
 
 from sensemap_bench.explore.frontiers import find_clusters, frontier_mask, label_clusters
-from tests.explore.reference import cluster_summary_ref, clusters_ref, frontier_ref
+from dataclasses import replace
+
+from tests.explore.reference import (cluster_summary_ref, clusters_ref, find_clusters_scipy, frontier_ref,
+                                     same_clusters)
 
 
 def random_map(rng, shape=(28, 33)):
@@ -51,6 +54,25 @@ def test_cluster_summary_matches_reference(seed):
         assert tuple(cl.target[i]) == tuple(target)
         assert (math.isinf(d) and math.isinf(cl.dist[i])) or cl.dist[i] == pytest.approx(d)
         assert cl.uncertainty[i] == pytest.approx(unc, abs=1e-6)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_scipy_reference_matches_ours_and_the_loop_reference(seed):
+    """The benchmark's scipy.ndimage reference computes the same clusters and Eq. 7 choice as ours
+    (and as the per-cell loops), and ``same_clusters`` notices a wrong target or centre."""
+    rng = np.random.default_rng(40 + seed)
+    prob, free, unknown = random_map(rng, (41, 37))
+    dist = np.where(free & (rng.random(free.shape) < 0.7), rng.uniform(0, 50, free.shape), np.inf)
+    cl = find_clusters(prob, free, unknown, dist)
+    ref = find_clusters_scipy(prob, free, unknown, dist, 10.0, 1.0, 0.0625)
+    assert cl.n > 3 and same_clusters(cl, ref) is None
+    np.testing.assert_array_equal(cl.target[np.argmin(cl.cost(10.0, 1.0, 0.0625))], ref["chosen"])
+    loop = cluster_summary_ref(prob, free, unknown, dist)
+    assert sorted(v[0] for v in loop.values()) == sorted(ref["size"].tolist())
+    moved = cl.target.copy()
+    moved[0] = moved[0] + 1 if moved[0, 0] >= 0 else (0, 0)
+    assert same_clusters(replace(cl, target=moved), ref) == "cluster target differ"
+    assert same_clusters(replace(cl, centroid=cl.centroid + 1e-6), ref) == "cluster centroid differ"
 
 
 def test_min_size_drops_small_clusters_and_cost():

@@ -27,9 +27,28 @@ def test_folding_batchnorm_keeps_the_outputs(models, name):
     assert not folded.training
 
 
-def test_sensemapnet_and_unet_fold_every_batchnorm(models):
-    for name in ("sensemapnet", "unet"):
-        assert _bn_count(fold_batchnorm(models[name])) == 0
+def test_every_model_folds_every_batchnorm(models):
+    """The same inference preparation for all: LaMa's FFC batch norms (after a sum of paths, outside
+    any Sequential) fold too, through FFCBNAct/FourierUnit.fold_batchnorm_."""
+    for name in MODEL_NAMES:
+        assert _bn_count(fold_batchnorm(models[name])) == 0, name
+
+
+def test_lama_fold_keeps_outputs_with_trained_like_batchnorm(models):
+    """Folding a BN into a sum of convs (FFC local and global parts) is exact, also with random
+    running statistics; the fused Fourier-unit conv + ReLU matches in fp32 and bf16."""
+    model = models["lama_fourier"].eval()
+    randomise_bn(model, seed=11)
+    prepared = prepare_for_inference(model)
+    assert sum(isinstance(m, ConvReLU) for m in prepared.modules()) >= 18  # 9 blocks × 2 Fourier units
+    x = one_hot_batch(1, 64, 64, seed=12)
+    with torch.inference_mode():
+        ref = model(x)
+        torch.testing.assert_close(prepared(x.contiguous(memory_format=torch.channels_last)), ref,
+                                   rtol=1e-4, atol=1e-4)
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            low = prepared(x.contiguous(memory_format=torch.channels_last)).float()
+    assert float((low - ref).norm() / (ref - ref.mean()).norm()) < 0.1
 
 
 def test_fused_conv_relu_matches_plain_ops_and_falls_back_for_autograd(models):
