@@ -44,8 +44,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from baselines.frontier import FrontierExplorer
 from timing import in_fresh_process, interleaved, ratio, settings
+
+from baselines.frontier import FrontierExplorer
 from sensemap_bench.explore.astar import astar, distance_field, inflate
 from sensemap_bench.explore.episode import EpisodeSettings, run_episode
 from sensemap_bench.explore.frontiers import find_clusters

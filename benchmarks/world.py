@@ -34,6 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from timing import in_fresh_process, interleaved, settings  # noqa: E402
+
 from sensemap_bench.hardware import cpu_summary  # noqa: E402
 from sensemap_bench.world.lidar import Lidar  # noqa: E402
 from sensemap_bench.world.procedural import generate  # noqa: E402

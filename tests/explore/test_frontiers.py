@@ -1,13 +1,17 @@
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from sensemap_bench.explore.frontiers import find_clusters, frontier_mask, label_clusters
-from dataclasses import replace
-
-from tests.explore.reference import (cluster_summary_ref, clusters_ref, find_clusters_scipy, frontier_ref,
-                                     same_clusters)
+from tests.explore.reference import (
+    cluster_summary_ref,
+    clusters_ref,
+    find_clusters_scipy,
+    frontier_ref,
+    same_clusters,
+)
 
 
 def random_map(rng, shape=(28, 33)):
