@@ -26,7 +26,8 @@ repeats and warm-up, recorded under ``settings``); ``*_ms`` is the best, ``*_med
   SenseMapNet at 128 px in the loop (weights: the latest finished demo training run if the store
   has one, else untrained — the same compute; ``demo_model`` says which), one core.
 * ``memory_mb.episode_demo_largest``: peak RSS of a fresh process running one SenseMap episode on the
-  largest demo test map (``demo_episode``); ``_start`` its RSS after imports.
+  largest demo test map (``demo_episode``; ``--quick`` caps it at 100 steps); ``_start`` its RSS
+  after imports.
 """
 
 from __future__ import annotations
@@ -351,11 +352,11 @@ def bench_episodes(res: dict, n: int) -> None:
     res["demo_episode_steps_mean"] = float(np.mean([r.steps for r in stats]))
 
 
-def demo_episode() -> dict:
+def demo_episode(max_steps: int | None = None) -> dict:
     """One SenseMap-explorer episode on the largest of the demo study's test maps (``experiment=demo
     task=explore``: its maps, episode settings, LiDAR and explorer config), with the demo predictor
     in the loop, one thread: what one exploration worker of ``make demo`` holds. Run it in a fresh
-    process for its peak RSS."""
+    process for its peak RSS. ``max_steps`` caps the episode (``--quick``)."""
     import torch
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
@@ -372,14 +373,16 @@ def demo_episode() -> dict:
     explorer = build_explorer(cfg.explorer, ws, predictor=pred, grid=world.grid)
     pose, seed = starts_for(world, int(cfg.task.seed), 1)[0]
     lidar = Lidar(beams=ws.beams, range_px=ws.range_px, noise_std_px=ws.noise_std_px, seed=seed % (2**32))
-    r = run_episode(world, explorer, lidar, pose, EpisodeSettings(**OmegaConf.to_container(cfg.task.episode, resolve=True)),
-                    keep_maps=False)
+    episode = OmegaConf.to_container(cfg.task.episode, resolve=True)
+    if max_steps is not None:
+        episode["max_steps"] = min(int(episode["max_steps"]), max_steps)
+    r = run_episode(world, explorer, lidar, pose, EpisodeSettings(**episode), keep_maps=False)
     return {"map": world.map_id, "shape": list(world.grid.shape), "steps": r.steps, "model": which,
             "wall_s": r.wall_s}
 
 
-def bench_memory(res: dict) -> None:
-    info, mem = in_fresh_process(demo_episode)
+def bench_memory(res: dict, max_steps: int | None) -> None:
+    info, mem = in_fresh_process(demo_episode, max_steps)
     res["memory_mb.episode_demo_largest"] = mem["peak_rss_mb"]
     res["memory_mb.episode_demo_largest_start"] = mem["start_rss_mb"]
     res["memory_episode_map"] = f"{info['map']} {info['shape'][0]}x{info['shape'][1]} px, {info['steps']} steps"
@@ -388,7 +391,7 @@ def bench_memory(res: dict) -> None:
 
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="fewer repeats, short step run, 2 demo episodes")
+    ap.add_argument("--quick", action="store_true", help="fewer repeats, 30-step step run, 1 demo episode, memory episode capped at 100 steps")
     ap.add_argument("--out", type=Path, default=ROOT / "reports" / "bench" / "explore.json")
     args = ap.parse_args(argv)
     import torch
@@ -398,9 +401,9 @@ def main(argv: list[str] | None = None) -> dict:
     q = args.quick
     bench_astar(res, repeats=2 if q else 5, warmup=1)
     bench_frontier(res, repeats=5 if q else 20, warmup=2, python_ref=not q)
-    bench_step(res, max_steps=60 if q else 300)
-    bench_episodes(res, n=2 if q else 4)
-    bench_memory(res)
+    bench_step(res, max_steps=30 if q else 300)
+    bench_episodes(res, n=1 if q else 4)
+    bench_memory(res, max_steps=100 if q else None)
     res["loadavg_1m_end"] = round(os.getloadavg()[0], 2)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")

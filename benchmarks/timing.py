@@ -85,11 +85,25 @@ def _rss_now_mb() -> float:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
+def _own_peak_mb() -> float:
+    """This process's own peak RSS (``VmHWM``: the high-water mark of its current address space).
+    Not ``ru_maxrss``: after fork + exec (a spawned interpreter) Linux carries the forking parent's
+    peak into it, so a small child of a big parent would report the parent's size."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return peak_rss_mb()
+
+
 def _child(conn, fn: Callable[..., Any], args: tuple) -> None:
     try:
         start = _rss_now_mb()
         out = fn(*args)
-        conn.send((True, out, {"peak_rss_mb": peak_rss_mb(), "start_rss_mb": start,
+        conn.send((True, out, {"peak_rss_mb": _own_peak_mb(), "start_rss_mb": start,
                                "children_peak_rss_mb": peak_rss_mb(children=True)}))
     except BaseException as exc:  # noqa: BLE001 - reported to the parent, which raises
         conn.send((False, f"{type(exc).__name__}: {exc}", None))
@@ -100,9 +114,10 @@ def _child(conn, fn: Callable[..., Any], args: tuple) -> None:
 def in_fresh_process(fn: Callable[..., Any], *args: Any) -> tuple[Any, dict[str, float]]:
     """``fn(*args)`` in a freshly spawned interpreter, so that its peak RSS is its own (a process's
     peak never goes down, and a forked child starts with its parent's pages). Returns fn's result
-    (picklable) and ``peak_rss_mb`` (the child's peak), ``start_rss_mb`` (its RSS when fn began:
-    interpreter + imports) and ``children_peak_rss_mb`` (the largest of the child's own waited-for
-    children, e.g. pool workers). ``fn`` must be importable (a module-level function)."""
+    (picklable) and ``peak_rss_mb`` (the child's own peak), ``start_rss_mb`` (its RSS when fn began:
+    interpreter + imports) and ``children_peak_rss_mb`` (the largest peak of the child's own
+    waited-for children, e.g. forked pool workers, whose RSS counts the pages they share with the
+    child). ``fn`` must be importable (a module-level function)."""
     ctx = multiprocessing.get_context("spawn")
     recv, send = ctx.Pipe(duplex=False)
     proc = ctx.Process(target=_child, args=(send, fn, args))

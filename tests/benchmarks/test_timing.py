@@ -69,6 +69,9 @@ def test_in_fresh_process_reports_the_jobs_own_peak_memory():
     assert mem["peak_rss_mb"] - mem["start_rss_mb"] >= 180  # the 200 MB it touched, not the parent's
     small, mem_small = in_fresh_process(allocate_and_touch, 1)
     assert mem_small["peak_rss_mb"] < mem["peak_rss_mb"] - 150
+    ballast = np.ones(400 * 2**20 // 8)  # a big parent must not inflate a small child's figure
+    _, mem_ballast = in_fresh_process(allocate_and_touch, 1)
+    assert mem_ballast["peak_rss_mb"] < mem["peak_rss_mb"] - 150, (mem_ballast, ballast.size)
     with pytest.raises(RuntimeError, match="KeyError.*broken job"):
         in_fresh_process(fail)
 
