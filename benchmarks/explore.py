@@ -334,7 +334,7 @@ def demo_predictor():
     return ModelPredictor(build_model(cfg), 128), "untrained"
 
 
-def bench_episodes(res: dict, n: int) -> None:
+def bench_episodes(res: dict, n: int, max_steps: int = 20000) -> None:
     pred, which = demo_predictor()
     res["demo_model"] = which
     plans = [generate(k, 0, i) for i, k in enumerate(["office", "apartment", "hospital", "apartment"])][:n]
@@ -344,12 +344,13 @@ def bench_episodes(res: dict, n: int) -> None:
         w = rasterize(plan, MPP, RADIUS_PX)
         ex = SenseMapExplorer(pred, crop_px=128)
         r = run_episode(w, ex, Lidar(beams=720, range_px=64), w.sample_start(np.random.default_rng(i)),
-                        EpisodeSettings(max_time_s=1800.0), keep_maps=False)
+                        EpisodeSettings(max_time_s=1800.0, max_steps=max_steps), keep_maps=False)
         stats.append(r)
     wall = time.perf_counter() - t
     res["episodes_per_min_demo"] = 60.0 * len(plans) / wall
     res["demo_prediction_ms"] = 1e3 * sum(r.timings["prediction_s"] for r in stats) / max(sum(r.predictions for r in stats), 1)
     res["demo_episode_steps_mean"] = float(np.mean([r.steps for r in stats]))
+    res["demo_episode_max_steps"] = max_steps
 
 
 def demo_episode(max_steps: int | None = None) -> dict:
@@ -391,7 +392,7 @@ def bench_memory(res: dict, max_steps: int | None) -> None:
 
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="fewer repeats, 30-step step run, 1 demo episode, memory episode capped at 100 steps")
+    ap.add_argument("--quick", action="store_true", help="fewer repeats, 30-step step run, 1 demo episode of at most 150 steps, memory episode capped at 100 steps")
     ap.add_argument("--out", type=Path, default=ROOT / "reports" / "bench" / "explore.json")
     args = ap.parse_args(argv)
     import torch
@@ -402,7 +403,7 @@ def main(argv: list[str] | None = None) -> dict:
     bench_astar(res, repeats=2 if q else 5, warmup=1)
     bench_frontier(res, repeats=5 if q else 20, warmup=2, python_ref=not q)
     bench_step(res, max_steps=30 if q else 300)
-    bench_episodes(res, n=1 if q else 4)
+    bench_episodes(res, n=1 if q else 4, max_steps=150 if q else 20000)
     bench_memory(res, max_steps=100 if q else None)
     res["loadavg_1m_end"] = round(os.getloadavg()[0], 2)
     args.out.parent.mkdir(parents=True, exist_ok=True)
