@@ -200,7 +200,7 @@ def main(argv: list[str] | None = None) -> dict[str, float | str | bool]:
                     res[f"speedup_vs_{short}{tag}_median"] = round(
                         ratio(t, best_side[base], best_side["sensemapnet"], "median_ms"), 2)
                     res[f"speedup_vs_{short}_cpu{'_' + str(size)}"] = round(
-                        ratio(t, f"{base}:bf16", "sensemapnet:bf16", "cpu_best_ms"), 2)
+                        ratio(t, best_side[base], best_side["sensemapnet"], "cpu_best_ms"), 2)
                     res[f"speedup_vs_{short}{tag}_ref_kind"] = (
                         f"{base} prepared for inference like ours, best precision, interleaved")
 
