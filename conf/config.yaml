@@ -19,8 +19,9 @@ seed: 0
 pretrained: true
 # "demo" or "paper": which scale a run belongs to; reports group by it.
 scale: custom
-# Extra MLflow tags for the run (`+tags.<key>=<value>`). `purpose: explorer` marks a model trained for
-# the SenseMap explorer: the explore task prefers it, the report's model tables leave it out.
+# Extra MLflow tags for the run (`+tags.<key>=<value>`). `purpose: explorer` marks a model trained
+# outside the study's budget: the report's model tables leave it out (the explore task does not prefer
+# it: it takes the study's own model, by scale, loss and input size).
 tags: {}
 
 hydra:

@@ -6,6 +6,10 @@ defaults:
 name: cpu
 accelerator: cpu
 devices: 1
+# Lightning's distribution settings (trainer=ddp sets them for data-parallel training)
+strategy: auto
+num_nodes: 1
+sync_batchnorm: false
 precision: 32-true
 max_epochs: 4
 batch_size: 8

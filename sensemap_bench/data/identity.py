@@ -79,6 +79,25 @@ def resolve_fallback(cfg: DictConfig) -> DictConfig:
     return out
 
 
+#: Run tags naming the data a run really used (``dataset`` stays the requested config choice).
+TAG_DATASET_ID = "dataset_id"
+TAG_DATASET_NAME = "dataset_name"
+TAG_DATASET_FALLBACK = "dataset_fallback"
+
+
+def dataset_tags(cfg: DictConfig) -> dict[str, str]:
+    """``dataset_id`` (the folder ``<name>-<hash>``, or an existing ``dataset.root``'s folder name),
+    ``dataset_name`` (the resolved name: the fallback's when a real source is missing) and
+    ``dataset_fallback`` ("true" when the fallback replaced the configured source)."""
+    if cfg.dataset.get("root"):
+        return {TAG_DATASET_ID: Path(str(cfg.dataset.root)).name, TAG_DATASET_NAME: str(cfg.dataset.name),
+                TAG_DATASET_FALLBACK: "false"}
+    resolved = resolve_fallback(cfg)
+    name = str(resolved.dataset.name)
+    return {TAG_DATASET_ID: dataset_id(resolved), TAG_DATASET_NAME: name,
+            TAG_DATASET_FALLBACK: str(name != str(cfg.dataset.name)).lower()}
+
+
 def build_spec(cfg: DictConfig | Mapping[str, Any]) -> dict[str, Any]:
     """The content-defining part of a config: the dataset build settings and the world they ran in
     (crop size resolved, machine-specific path prefixes replaced by ``${paths.<name>}``)."""
@@ -103,6 +122,16 @@ def crop_size_of(dataset: Mapping[str, Any], world: Mapping[str, Any]) -> int:
             raise ValueError("dataset.crop_size is null and world.crop_half_px is not set: give a crop size")
         size = 2 * int(half)
     return int(size)
+
+
+def input_px_of(cfg: DictConfig | Mapping[str, Any]) -> int:
+    """Side of the crops a model trained on ``cfg``'s dataset sees: the loader's ``resize``, else the
+    stored crop side (``crop_size_of``). The explorer's predictor must have been trained at this size."""
+    dataset = _plain(cfg["dataset"])
+    resize = (dataset.get("loader") or {}).get("resize")
+    if resize:
+        return int(resize)
+    return crop_size_of(dataset, _plain(cfg.get("world")) or {})
 
 
 def spec_hash(spec: Mapping[str, Any]) -> str:

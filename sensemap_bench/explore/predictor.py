@@ -1,11 +1,13 @@
 """Trained map predictors as explorer callables: one-hot crop (3, S, S) → obstacle probability (S, S).
 
 ``load_predictor`` finds a model by MLflow run id (the training run's ``best_checkpoint`` tag, else
-its ``checkpoints/best.ckpt`` artifact; model config from the run's ``config/config.yaml`` artifact)
-or by checkpoint path (model config from the checkpoint's ``hyper_parameters``, or a given config).
-The model's input size comes from its run (``model.img_size``, or the dataset's ``input_px`` when
-training resized crops): a map crop of another size is resized to it (nearest, so it stays one-hot)
-and the prediction resized back (bilinear), so a 128-px demo model serves a 2L-px crop.
+its ``checkpoints/best.ckpt`` artifact) or by checkpoint path. Every checkpoint the project writes
+describes itself (``hyper_parameters``: ``model_cfg``, ``input_px``, ``loss``; see
+``MapPredictionModule.describe_model``); older ones fall back to the run's ``config/config.yaml``.
+The input side is the one the model was trained at; the explore task's lookup only accepts a model
+trained at the side its own config trains at (``data.identity.input_px_of``), so the resize here is
+the one training applied to the same crops (demo: 2L = 128-px crops read at 64 px): the crop is
+resized to it (nearest, so it stays one-hot) and the prediction back (bilinear).
 """
 
 from __future__ import annotations
@@ -90,6 +92,25 @@ def _input_px(full_cfg: Mapping | None, model_cfg: Mapping, hparams: Mapping) ->
     if model_cfg.get("img_size"):
         return int(model_cfg["img_size"])
     raise ValueError("load_predictor: cannot tell the model's input size (no input_px / dataset size / model.img_size)")
+
+
+def checkpoint_description(path: str | Path) -> dict[str, Any]:
+    """The ``hyper_parameters`` a checkpoint records (model config, input side, loss), without its
+    weights being read into memory; ``{}`` for a file that records none."""
+    import torch
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {path} does not exist")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=False, mmap=True)
+    except RuntimeError:  # a legacy (non-zip) file cannot be memory-mapped
+        ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    if not isinstance(ckpt, Mapping) or "state_dict" not in ckpt:
+        raise ValueError(f"{path} is not a Lightning checkpoint (no 'state_dict')")
+    hparams = dict(ckpt.get("hyper_parameters") or {})
+    model_cfg = _find_model_cfg(hparams)
+    return {**hparams, **({"model_cfg": dict(model_cfg)} if model_cfg is not None else {})}
 
 
 def _strip_state(state: Mapping[str, Any]) -> dict:

@@ -19,6 +19,11 @@ from types import MappingProxyType
 TAG_TASK = "task"
 TAG_SCALE = "scale"
 TAG_DATASET = "dataset"
+#: what the run really read (sensemap_bench/data/identity.py ``dataset_tags``): ``dataset`` is only the
+#: requested choice, and a missing real source builds the procedural fallback instead
+TAG_DATASET_ID = "dataset_id"
+TAG_DATASET_NAME = "dataset_name"
+TAG_DATASET_FALLBACK = "dataset_fallback"
 TAG_WEIGHTS = "weights"
 TAG_EXPERIMENT = "experiment"
 TAG_RUN_NAME = "mlflow.runName"
@@ -45,8 +50,12 @@ TAG_SOURCE_RUN = "source_run_id"
 TAG_PREDICTOR_RUN = "predictor_run_id"
 #: ... and one with the ground truth as its "model" (an upper bound, not the paper's SenseMap) says so.
 TAG_PREDICTOR_ORACLE = "predictor_oracle"
-#: a model trained for the SenseMap explorer (``+tags.purpose=explorer``, e.g. ``make demo``'s longer
-#: budget): the explore task prefers it; the model tables leave it out, their rows share one budget
+#: ... a checkpoint file instead of a run; the predictor's loss and the input side it was trained at.
+TAG_PREDICTOR_CHECKPOINT = "predictor_checkpoint"
+TAG_PREDICTOR_LOSS = "predictor_loss"
+TAG_PREDICTOR_INPUT_PX = "predictor_input_px"
+#: a model trained outside the study's budget (``+tags.purpose=explorer``): the model tables leave it
+#: out, their rows share one budget (the explore task takes the study's model by scale/loss/size)
 TAG_PURPOSE = "purpose"
 PURPOSE_EXPLORER = "explorer"
 

@@ -101,6 +101,20 @@ def predictor_weights(run: pd.Series, frame: pd.DataFrame | None) -> tuple[str, 
     return str(match.iloc[0][col]), pred
 
 
+def dataset_label(run: pd.Series) -> str:
+    """The data a run used: its resolved dataset name (``<name> (fallback for <requested>)`` when a
+    missing source was replaced), else the name inside its ``dataset_id``; a run that recorded neither
+    shows the requested choice marked unverified, never as if it were that dataset."""
+    requested = tag(run, schema.TAG_DATASET)
+    name = tag(run, schema.TAG_DATASET_NAME) or tag(run, schema.TAG_DATASET_ID).rpartition("-")[0]
+    if not name:
+        return f"{requested} (unverified)" if requested else "?"
+    fallback = tag(run, schema.TAG_DATASET_FALLBACK)
+    if fallback == "true" or (not fallback and requested and name != requested):
+        return f"{name} (fallback for {requested or '?'})"
+    return name
+
+
 def run_ref(run: pd.Series, ui_base: str, frame: pd.DataFrame | None = None) -> RunRef:
     weights, weights_from = tag(run, schema.TAG_WEIGHTS), ""
     if not weights:
@@ -110,7 +124,7 @@ def run_ref(run: pd.Series, ui_base: str, frame: pd.DataFrame | None = None) -> 
         experiment_id=str(run["experiment_id"]),
         url=run_url(ui_base, str(run["experiment_id"]), str(run["run_id"])),
         name=tag(run, schema.TAG_RUN_NAME),
-        dataset=tag(run, schema.TAG_DATASET, "?"),
+        dataset=dataset_label(run),
         scale=str(run["study"]) if "study" in run and pd.notna(run["study"]) else tag(run, schema.TAG_SCALE, "?"),
         scale_tag=tag(run, schema.TAG_SCALE),
         weights=weights or "n/a",
@@ -203,6 +217,26 @@ def pct(v: float | None) -> str:
 
 def num(v: float | None) -> str:
     return "—" if v is None else f"{v:.3f}"
+
+
+def predictor_notes(t: TableResult, frame: pd.DataFrame) -> tuple[str, ...]:
+    """"<explorer>: predictor run <id> (model, loss, input px)" for each explore row with a model."""
+    out = []
+    for r in t.rows:
+        if r.run is None or frame is None or frame.empty:
+            continue
+        match = frame[frame["run_id"] == r.run.run_id]
+        if match.empty:
+            continue
+        run = match.iloc[0]
+        source = tag(run, schema.TAG_PREDICTOR_RUN) or tag(run, schema.TAG_PREDICTOR_CHECKPOINT)
+        if not source:
+            continue
+        kind = "training run" if tag(run, schema.TAG_PREDICTOR_RUN) else "checkpoint"
+        out.append(f"{r.row.label}: predictor from {kind} {source} (model {tag(run, 'predictor_model', '?')}, "
+                   f"loss {tag(run, schema.TAG_PREDICTOR_LOSS, 'not recorded')}, input "
+                   f"{tag(run, schema.TAG_PREDICTOR_INPUT_PX, '?')} px).")
+    return tuple(out)
 
 
 def exploration_notes(t: TableResult, base: str = "frontier") -> tuple[str, ...]:

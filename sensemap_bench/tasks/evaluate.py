@@ -75,6 +75,7 @@ def model_state(ckpt_path: Path) -> dict:
 
 
 def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, float]:
+    from sensemap_bench.data.identity import dataset_tags
     from sensemap_bench.models import build_model
     from sensemap_bench.tasks.train import build_datamodule, eval_settings, pretrained_flag
 
@@ -99,6 +100,7 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, float]:
     from sensemap_bench.metrics.backbones import weights_tag
 
     tags = {k: source.data.tags[k] for k in COPIED_TAGS if k in source.data.tags}
+    tags.update(dataset_tags(scfg))  # what this evaluation read, resolved now (a fallback says so)
     tags.update(
         source_run_id=run_id,
         source_checkpoint=which,

@@ -14,6 +14,7 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from sensemap_bench.data import ensure_dataset, stats
+from sensemap_bench.data.identity import dataset_tags
 from sensemap_bench.tracking.run import TrackedRun
 
 log = logging.getLogger(__name__)
@@ -41,7 +42,7 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> stats.StatsResult:
     n_sheet = int(cfg.task.get("contact_sheet", 8) or 0)
     if n_sheet:
         files["sheet"] = stats.contact_sheet(root, out / "dataset_contact_sheet.png", n=n_sheet)
-    tracked.set_tags({"dataset_id": root.name, "dataset_path": str(root)})
+    tracked.set_tags({**dataset_tags(cfg), "dataset_id": root.name, "dataset_path": str(root)})
     tracked.log_metrics(stats.headline(result))
     for path in files.values():
         tracked.log_artifact(path, "stats")

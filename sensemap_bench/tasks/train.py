@@ -105,8 +105,15 @@ def needed_backbones(cfg: DictConfig, protocol: str) -> list[str]:
     return [n for n in dict.fromkeys(names) if n in bb.WEIGHT_FILES]
 
 
-def build_module(cfg: DictConfig, protocol: str | None = None) -> tuple[L.LightningModule, dict[str, str]]:
-    """The LightningModule for ``cfg`` and the run tags describing how it trains."""
+def build_module(
+    cfg: DictConfig, protocol: str | None = None, input_px: int | None = None, loss: str | None = None
+) -> tuple[L.LightningModule, dict[str, str]]:
+    """The LightningModule for ``cfg`` and the run tags describing how it trains.
+
+    Its checkpoints describe themselves (``hyper_parameters``: model config, ``input_px`` = the side it
+    trains at, by default the config's ``input_px_of``, and the loss name when known), so a checkpoint
+    file alone rebuilds the predictor (``explorer.predictor.checkpoint``)."""
+    from sensemap_bench.data.identity import input_px_of
     from sensemap_bench.metrics.backbones import weights_tag
     from sensemap_bench.models import build_model
 
@@ -133,6 +140,8 @@ def build_module(cfg: DictConfig, protocol: str | None = None) -> tuple[L.Lightn
         module = MapPredictionModule(
             model, criterion, OptimSettings.from_cfg(cfg.trainer.optimizer), epochs, val_metrics(cfg)
         )
+    loss = tags.get("loss") or loss
+    module.describe_model(cfg.model, input_px or input_px_of(cfg), **({"loss": str(loss)} if loss else {}))
     return module, tags
 
 
@@ -154,6 +163,9 @@ def build_trainer(cfg: DictConfig, run: TrackedRun, ckpt_dir: Path, protocol: st
     return L.Trainer(
         accelerator=str(t.accelerator),
         devices=t.devices,
+        num_nodes=int(t.get("num_nodes", 1)),
+        strategy=t.get("strategy", "auto"),
+        sync_batchnorm=bool(t.get("sync_batchnorm", False)),
         precision=t.precision,
         max_epochs=int(t.max_epochs),
         accumulate_grad_batches=accumulate,
@@ -210,6 +222,7 @@ def checkpoint_folder(cfg: DictConfig, run: TrackedRun) -> Path:
 
 def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, Any]:
     """Train, test the best checkpoint, log to ``tracked``; returns the test metrics."""
+    from sensemap_bench.data.identity import dataset_tags
     from sensemap_bench.metrics.backbones import require_weights
 
     L.seed_everything(int(cfg.seed), workers=True, verbose=False)
@@ -225,8 +238,9 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, Any]:
 
     datamodule = build_datamodule(cfg)
     check_split_sizes(datamodule, cfg)
-    module, tags = build_module(cfg, protocol)
-    tags["checkpoint_dir"] = str(ckpt_dir)
+    input_px = datamodule.image_size
+    module, tags = build_module(cfg, protocol, input_px=input_px, loss=tracked.tags.get("loss"))
+    tags.update(dataset_tags(cfg), checkpoint_dir=str(ckpt_dir), input_px=str(input_px))
     if resume is not None:
         tags["resumed_from_epoch"] = str(resume.epoch)
         log.info("resuming from %s (epoch %d finished)", resume.path, resume.epoch)

@@ -138,6 +138,14 @@ class MapPredictionModule(L.LightningModule):
         return self._eval_step("test", batch)
 
     # -- checkpoints ------------------------------------------------------------------------------
+    def describe_model(self, model_cfg: Mapping[str, Any], input_px: int, **extra: Any) -> None:
+        """Record what rebuilds the predictor from a checkpoint alone: the model config (with its
+        ``_target_``) and the input side it was trained at, as Lightning ``hyper_parameters``."""
+        from omegaconf import OmegaConf
+
+        cfg = OmegaConf.to_container(model_cfg, resolve=True) if OmegaConf.is_config(model_cfg) else dict(model_cfg)
+        self.save_hyperparameters({"model_cfg": cfg, "input_px": int(input_px), **extra}, logger=False)
+
     def on_save_checkpoint(self, checkpoint: dict) -> None:
         state = checkpoint["state_dict"]
         for key in [k for k in state if k.startswith(FROZEN_PREFIXES)]:

@@ -32,7 +32,9 @@ def test_ddp_two_cpu_processes_over_gloo(store, tmp_path):
     ranks = [json.loads((out / f"rank{r}.json").read_text()) for r in (0, 1)]
     for r, info in enumerate(ranks):
         assert info["rank"] == r and info["world_size"] == 2 and info["backend"] == "gloo"
-        assert info["strategy"] == "DDPStrategy" and not info["sync_batchnorm"]
+        # the task's own builder passed trainer.strategy / num_nodes / sync_batchnorm through
+        assert info["strategy"] == "DDPStrategy" and not info["sync_batchnorm"] and info["num_nodes"] == 1
+        assert info["best_checkpoint"]  # and its checkpoint callback ran
         assert info["steps"] == 2 * 32 // (4 * 2)  # the sampler splits the 32 samples between the ranks
     # the all-reduce kept the replicas identical
     assert ranks[0]["weights"] == ranks[1]["weights"]

@@ -65,3 +65,24 @@ def test_missing_weights_fail_before_training_naming_file_and_folder(cfg_of, mon
     cfg = cfg_of("model=unet", "loss=mix", "pretrained=true")
     with pytest.raises(MissingWeightsError, match=r"vgg16-397923af\.pth.*th/hub/checkpoints"):
         require_weights(needed_backbones(cfg, protocol_of(cfg)))
+
+
+def test_ddp_settings_reach_the_trainer_the_task_builds(cfg_of, tmp_path):
+    from lightning.pytorch.strategies import DDPStrategy
+
+    from sensemap_bench.tasks.train import build_trainer
+
+    cfg = cfg_of("trainer=ddp", "trainer.accelerator=cpu", "trainer.precision=32-true", "trainer.devices=2",
+                 "trainer.num_nodes=3", "trainer.sync_batchnorm=true")
+    trainer = build_trainer(cfg, None, tmp_path / "ddp", "supervised")
+    assert isinstance(trainer.strategy, DDPStrategy) and type(trainer.strategy).__name__ == "DDPStrategy"
+    assert (trainer.num_nodes, trainer.num_devices) == (3, 2)
+    assert trainer.strategy._layer_sync is not None, "sync_batchnorm=true converts BatchNorm layers"
+    spawn = build_trainer(cfg_of("trainer=ddp", "trainer.accelerator=cpu", "trainer.precision=32-true",
+                                 "trainer.strategy=ddp_spawn", "trainer.sync_batchnorm=false"),
+                          None, tmp_path / "spawn", "supervised")
+    assert spawn.strategy.launcher is not None and type(spawn.strategy).__name__ == "DDPStrategy"
+    assert spawn.strategy._start_method == "spawn" and spawn.strategy._layer_sync is None
+    single = build_trainer(cfg_of(), None, tmp_path / "cpu", "supervised")
+    assert not isinstance(single.strategy, DDPStrategy) and single.num_nodes == 1
+    assert getattr(single.strategy, "_layer_sync", None) is None

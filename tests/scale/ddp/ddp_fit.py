@@ -1,4 +1,6 @@
-"""A tiny DDP fit driven by ``trainer=ddp`` (composed from conf/), inside the harness's tracked run.
+"""A tiny DDP fit driven by ``trainer=ddp`` (composed from conf/), inside the harness's tracked run,
+on the Trainer the train task builds (``tasks.train.build_trainer``: strategy, nodes and sync BN
+come from the config, with the task's checkpoint and MLflow callbacks).
 
 Run as a script (Lightning re-launches the script once per extra device, with LOCAL_RANK set):
     python ddp_fit.py <out_dir> <tracking_uri>
@@ -18,6 +20,7 @@ from hydra import compose, initialize_config_dir
 from torch.utils.data import DataLoader, TensorDataset
 
 from sensemap_bench.config import conf_dir
+from sensemap_bench.tasks.train import build_trainer
 from sensemap_bench.tracking.run import tracked_run
 
 
@@ -51,31 +54,20 @@ def main(out: Path, uri: str) -> None:
                 "trainer.accelerator=cpu",
                 "trainer.precision=32-true",
                 "trainer.sync_batchnorm=false",
+                "trainer.max_epochs=2",
+                "trainer.deterministic=true",
                 "task.name=ddp_check",
                 f"tracking.uri={uri}",
                 f"tracking.artifact_root={out / 'art'}",
             ],
         )
-    t = cfg.trainer
     g = torch.Generator().manual_seed(0)
     x = torch.rand(32, 3, 8, 8, generator=g)
     y = (x[:, :1] > 0.5).float()
     with tracked_run(cfg, task="ddp_check") as run:
         L.seed_everything(0, verbose=False)
         model = Tiny(run)
-        trainer = L.Trainer(
-            accelerator=t.accelerator,
-            devices=t.devices,
-            num_nodes=t.num_nodes,
-            strategy=t.strategy,
-            sync_batchnorm=t.sync_batchnorm,
-            precision=t.precision,
-            max_epochs=2,
-            logger=False,
-            enable_checkpointing=False,
-            enable_progress_bar=False,
-            enable_model_summary=False,
-        )
+        trainer = build_trainer(cfg, run, out / "checkpoints", protocol="supervised")
         trainer.fit(model, DataLoader(TensorDataset(x, y), batch_size=4))
         digest = hashlib.sha256(
             b"".join(p.detach().numpy().tobytes() for p in model.parameters())
@@ -92,6 +84,8 @@ def main(out: Path, uri: str) -> None:
                     "steps": int(trainer.global_step),
                     "weights": digest,
                     "sync_batchnorm": isinstance(model.net[1], torch.nn.SyncBatchNorm),
+                    "num_nodes": trainer.num_nodes,
+                    "best_checkpoint": (out / "checkpoints" / "best.ckpt").is_file(),
                 }
             )
         )
