@@ -56,7 +56,7 @@ def test_explore_task_logs_rows_curves_pngs_and_oracle_beats_frontier(tmp_path, 
     assert oracle["ra_mean"] >= 0.99 and oracle["predictions_mean"] > 0
 
 
-def test_predictor_source_prefers_a_model_trained_for_the_explorer(tmp_path):
+def test_predictor_lookup_takes_the_newest_run_of_this_scale_loss_and_input_size(tmp_path):
     from omegaconf import OmegaConf
 
     from sensemap_bench.tasks.explore import resolve_predictor_source
@@ -65,18 +65,51 @@ def test_predictor_source_prefers_a_model_trained_for_the_explorer(tmp_path):
     client = MlflowClient(uri)
     exp = client.create_experiment("e", artifact_location=str(tmp_path / "art"))
 
-    def train_run(**tags):
-        run = client.create_run(exp, tags={"task": "train", "model": "sensemapnet", "scale": "demo", **tags})
-        client.set_terminated(run.info.run_id, "FINISHED")
+    def train_run(status="FINISHED", **tags):
+        tags = {"task": "train", "model": "sensemapnet", "scale": "demo", "loss": "mix", "input_px": "64", **tags}
+        run = client.create_run(exp, tags=tags)
+        client.set_terminated(run.info.run_id, status)
         return run.info.run_id
 
-    cfg = OmegaConf.create({"predictor": {"model_name": "sensemapnet", "scale": "demo"}})
-    plain = train_run()
-    assert resolve_predictor_source(cfg, uri) == {"run_id": plain}
-    tagged = train_run(purpose="explorer")
-    newest_plain = train_run()
-    assert resolve_predictor_source(cfg, uri) == {"run_id": tagged}  # not the newer untagged one
-    assert newest_plain != tagged
-    cfg.predictor.scale = "paper"
-    with pytest.raises(ValueError, match="no finished train run of model 'sensemapnet'"):
-        resolve_predictor_source(cfg, uri)
+    cfg = OmegaConf.create({"predictor": {"model_name": "sensemapnet", "scale": None, "loss": "mix"}})
+    fits = train_run()
+    explorer_model = train_run(purpose="explorer")  # no longer preferred: simply the newest that fits
+    train_run(loss="mse")
+    train_run(input_px="128")
+    train_run(status="FAILED")
+    choice = resolve_predictor_source(cfg, uri, scale="demo", input_px=64)
+    assert choice.source == {"run_id": explorer_model} and explorer_model != fits
+    assert choice.tags == {"predictor_run_id": explorer_model, "predictor_model": "sensemapnet",
+                           "predictor_scale": "demo", "predictor_loss": "mix", "predictor_input_px": "64"}
+    cfg.predictor.loss = "mse"
+    assert resolve_predictor_source(cfg, uri, scale="demo", input_px=64).tags["predictor_loss"] == "mse"
+
+
+def test_predictor_lookup_refuses_a_run_of_another_scale_or_size_naming_it(tmp_path):
+    from omegaconf import OmegaConf
+
+    from sensemap_bench.tasks.explore import resolve_predictor_source
+
+    uri = f"sqlite:///{tmp_path / 'store.db'}"
+    client = MlflowClient(uri)
+    exp = client.create_experiment("e", artifact_location=str(tmp_path / "art"))
+    demo = client.create_run(exp, tags={"task": "train", "model": "sensemapnet", "scale": "demo", "loss": "mix"})
+    client.log_param(demo.info.run_id, "dataset.loader.resize", "64")  # an older run: no input_px tag
+    client.set_terminated(demo.info.run_id, "FINISHED")
+    rid = demo.info.run_id
+    cfg = OmegaConf.create({"predictor": {"model_name": "sensemapnet", "scale": None, "loss": "mix"}})
+    with pytest.raises(ValueError, match=rf"no finished train run of model 'sensemapnet' fits this explore run "
+                                         rf"\(scale paper, loss mix, input_px 640\); newest found: run {rid} "
+                                         rf"\(model sensemapnet, scale demo, loss mix, input_px 64\): scale demo, "
+                                         rf"expected paper; input_px 64, expected 640"):
+        resolve_predictor_source(cfg, uri, scale="paper", input_px=640)
+    # the same run named explicitly is checked just the same: a 64-px demo model is never resized into it
+    cfg.predictor.run_id = rid
+    with pytest.raises(ValueError, match=rf"run_id={rid}: run {rid} .* does not fit this explore run: "
+                                         r"scale demo, expected paper; input_px 64, expected 640"):
+        resolve_predictor_source(cfg, uri, scale="paper", input_px=640)
+    assert resolve_predictor_source(cfg, uri, scale="demo", input_px=64).source == {"run_id": rid}
+    cfg.predictor.run_id = None
+    cfg.predictor.model_name = "sensemapnet_large"
+    with pytest.raises(ValueError, match="no finished train run of model 'sensemapnet_large'"):
+        resolve_predictor_source(cfg, uri, scale="demo", input_px=64)

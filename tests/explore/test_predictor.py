@@ -82,3 +82,83 @@ def test_checkpoint_of_another_model_is_named(tmp_path, target, needle):
     torch.save({"state_dict": tiny_state(), "hyper_parameters": {"model_cfg": CFG}}, path)
     with pytest.raises(ValueError, match=needle):
         load_predictor(checkpoint=path, model_cfg={"name": "other", "_target_": target, "img_size": 16})
+
+
+# -- a checkpoint of a real fit (the train task's module and Trainer), through the explorer's config ----
+
+
+@pytest.fixture(scope="module")
+def fitted(tmp_path_factory):
+    """(config, best.ckpt, module) of a real one-epoch ``trainer.fit`` of a small SenseMapNet on 32-px crops."""
+    import os
+
+    from hydra import compose, initialize_config_dir
+
+    from sensemap_bench.config import conf_dir
+    from sensemap_bench.tasks.train import build_datamodule, build_module, build_trainer, check_split_sizes
+    from sensemap_bench.tracking.run import SecondaryRankRun
+    from tests.train.train_helpers import SMALL_MODELS, make_tiny_dataset
+
+    root = tmp_path_factory.mktemp("fit")
+    data = make_tiny_dataset(root / "ds", n_train=8, n_test=2, size=32)
+    old = os.environ.get("SENSEMAP_ROOT")
+    os.environ["SENSEMAP_ROOT"] = str(root)
+    try:
+        with initialize_config_dir(str(conf_dir()), version_base="1.3"):
+            cfg = compose("config", ["model=sensemapnet", "loss=mse", *SMALL_MODELS["sensemapnet"],
+                                     f"++dataset.root={data}", "pretrained=false", "trainer.max_epochs=1",
+                                     "trainer.batch_size=4", "trainer.grid_samples=0", "explorer=sensemap"])
+    finally:
+        os.environ.pop("SENSEMAP_ROOT") if old is None else os.environ.__setitem__("SENSEMAP_ROOT", old)
+    datamodule = build_datamodule(cfg)
+    check_split_sizes(datamodule, cfg)
+    module, _ = build_module(cfg, "supervised", input_px=datamodule.image_size, loss="mse")
+    trainer = build_trainer(cfg, SecondaryRankRun(None, "", "", ""), root / "ck", "supervised")
+    trainer.fit(module, datamodule=datamodule)
+    return cfg, root / "ck" / "best.ckpt", module
+
+
+def test_checkpoint_of_a_real_fit_describes_itself_and_loads_through_the_explorer(fitted, tmp_path):
+    from omegaconf import OmegaConf
+
+    from sensemap_bench.tasks.explore import build_explorer, resolve_predictor_source, WorldSettings
+    from sensemap_bench.train.checkpoints import export_weights
+
+    cfg, best, module = fitted
+    hp = torch.load(best, map_location="cpu", weights_only=False)["hyper_parameters"]
+    assert hp["input_px"] == 32 and hp["loss"] == "mse"
+    assert hp["model_cfg"]["_target_"] == "sensemap_bench.models.sensemapnet.SenseMapNet"
+    assert hp["model_cfg"]["base"] == 4 and hp["model_cfg"]["embed_dim"] == 24
+    slim = export_weights(best, tmp_path / "published.ckpt")  # what the run publishes to MLflow
+    x = np.zeros((3, 32, 32), np.float32)
+    x[1] = 1.0
+    x[:, 10:22, 10:22] = 0.0
+    x[0, 10:22, 10:22] = 1.0  # a seen free square in the unknown
+    x[2, 10:22, 21], x[0, 10:22, 21] = 1.0, 0.0  # with a wall
+    module.model.eval()
+    with torch.no_grad():
+        want = torch.sigmoid(module.model(torch.from_numpy(x)[None]))[0, 0].numpy()
+    for path in (best, slim):
+        explorer = OmegaConf.merge(cfg.explorer, {"predictor": {"checkpoint": str(path), "loss": "mse"}})
+        choice = resolve_predictor_source(explorer, "unused://", scale="custom", input_px=32)
+        assert choice.source == {"checkpoint": str(path)}
+        assert (choice.tags["predictor_loss"], choice.tags["predictor_input_px"]) == ("mse", "32")
+        pred = load_predictor(**choice.source)
+        assert pred.input_px == 32
+        np.testing.assert_allclose(pred(x), want, atol=1e-4)
+        sensemap = build_explorer(explorer, WorldSettings(0.05, 2.0, 90, 16.0, 0.0, 16), predictor=pred)
+        assert sensemap.predictor is pred and sensemap.crop_px == 32
+
+
+def test_a_checkpoint_of_another_input_size_or_loss_is_refused_by_name(fitted):
+    from omegaconf import OmegaConf
+
+    from sensemap_bench.tasks.explore import resolve_predictor_source
+
+    cfg, best, _ = fitted
+    explorer = OmegaConf.merge(cfg.explorer, {"predictor": {"checkpoint": str(best), "loss": "mse"}})
+    with pytest.raises(ValueError, match=rf"checkpoint={best} .*input_px 32, expected 64"):
+        resolve_predictor_source(explorer, "unused://", scale="paper", input_px=64)
+    explorer.predictor.loss = "mix"  # the default: Table 6's models are the hybrid-loss ones
+    with pytest.raises(ValueError, match=r"loss mse, expected mix"):
+        resolve_predictor_source(explorer, "unused://", scale="custom", input_px=32)
