@@ -41,6 +41,12 @@ ROWS: tuple[tuple[str, str, str], ...] = (
     ("table2_gt_pixels", "ratio_free_obstacle", "ratio"),
     ("table3_coverage", "coverage", "coverage"),
 )
+#: Why a crop has no value for a derived row (Table 2's ratio, Table 3's coverage): it is excluded
+#: from that row's statistics, and the tables say how many were.
+EXCLUDED_BECAUSE = {
+    "ratio": "no ground-truth obstacle pixel (free/obstacle undefined)",
+    "coverage": "no ground-truth free pixel (coverage undefined)",
+}
 TITLES = {
     "table1_obs_pixels": "Table 1: pixels per observation channel",
     "table2_gt_pixels": "Table 2: ground-truth free / obstacle pixels",
@@ -70,7 +76,13 @@ def count_pair(obs_img: np.ndarray, gt_img: np.ndarray, frames: Sequence[int] = 
     return out
 
 
+def excluded_count(values: np.ndarray) -> int:
+    """Crops without a finite value (``summarize`` leaves them out; the tables report this count)."""
+    return int(np.count_nonzero(~np.isfinite(np.asarray(values, dtype=np.float64))))
+
+
 def summarize(values: np.ndarray) -> dict[str, float]:
+    """mean/max/min/std/var over the finite values (see ``excluded_count`` for the others)."""
     v = np.asarray(values, dtype=np.float64)
     v = v[np.isfinite(v)]
     if v.size == 0:
@@ -183,6 +195,7 @@ def compute_tables(counts: pd.DataFrame, paper: Mapping[str, Any] | None = None)
         for split, g in groups:
             for table, row, column in ROWS:
                 ours = summarize(g[column].to_numpy())
+                excluded = excluded_count(g[column].to_numpy())
                 ref = (paper or {}).get(table, {}).get(row, {}) if paper else {}
                 pixels = table != "table3_coverage" and row != "ratio_free_obstacle"
                 for stat in STATISTICS:
@@ -195,6 +208,7 @@ def compute_tables(counts: pd.DataFrame, paper: Mapping[str, Any] | None = None)
                         "ours": o, "paper": p,
                         # Pixel counts as a share of the crop, so different crop sizes compare.
                         "ours_share": o / scale_o**power, "paper_share": p / scale_p**power,
+                        "excluded": excluded,
                     })
     n = {"all": int((values["frame"] == values["frame"].iloc[0]).sum())}
     first = values[values["frame"] == values["frame"].iloc[0]]
@@ -239,7 +253,20 @@ def markdown(result: StatsResult, title: str, paper: Mapping[str, Any] | None = 
                 lines.append(f"| {row} | " + " | ".join(cells)
                              + f" | {_fmt(r.loc['mean', 'ours_share'])} | {_fmt(r.loc['mean', 'paper_share'])} |")
             lines.append("")
+            lines += [f"{note}.\n" for note in exclusion_notes(sub)]
     return "\n".join(lines)
+
+
+def exclusion_notes(rows: pd.DataFrame) -> list[str]:
+    """"<row>: N of M crops excluded (why)" for each row of a table (long format) that left crops out."""
+    out = []
+    for table, row, column in ROWS:
+        sel = rows[(rows["table"] == table) & (rows["row"] == row)]
+        if sel.empty or "excluded" not in sel or column not in EXCLUDED_BECAUSE:
+            continue
+        n = int(sel["excluded"].iloc[0])
+        out.append(f"{row}: {n:,} crop(s) excluded from every statistic ({EXCLUDED_BECAUSE[column]})")
+    return out
 
 
 def headline(result: StatsResult) -> dict[str, float]:
@@ -252,6 +279,8 @@ def headline(result: StatsResult) -> dict[str, float]:
             out[key] = float(rec.ours)
         if rec.statistic == "mean" and rec.table != "table3_coverage" and rec.row != "ratio_free_obstacle":
             out[f"frame{rec.frame}/{rec.row}_share"] = float(rec.ours_share)
+        if rec.statistic == "mean" and rec.row in ("ratio_free_obstacle", "coverage"):
+            out[f"frame{rec.frame}/{rec.row}_excluded"] = float(rec.excluded)
     out.update({f"samples_{k}": float(v) for k, v in result.n_samples.items()})
     return out
 

@@ -14,6 +14,7 @@ import torch
 from torch import nn
 
 from sensemap_bench.metrics import backbones
+from sensemap_bench.metrics._checks import check_maps
 from sensemap_bench.metrics.fid import FIDMetric
 from sensemap_bench.metrics.lpips_metric import LPIPSMetric
 from sensemap_bench.metrics.map_scores import THRESHOLD, ConfusionCounts, confusion_counts, unobserved_mask
@@ -68,6 +69,12 @@ class MapMetrics:
         self.reset()
 
     @property
+    def names(self) -> tuple[str, ...]:
+        """The scores this accumulator computes (error messages name them)."""
+        return ("ssim", "mse", "iou/f1", *(("lpips",) if self.lpips is not None else ()),
+                *(("fid",) if self.fid is not None else ()))
+
+    @property
     def weights_tag(self) -> str:
         """``"imagenet"`` or ``"random"``: log it as the run tag ``weights``."""
         return backbones.weights_tag(self.pretrained)
@@ -81,6 +88,7 @@ class MapMetrics:
 
     def reset(self) -> None:
         self._n = 0
+        self._batches = 0
         self._ssim_sum = 0.0
         self._mse_sum = 0.0
         self._all = ConfusionCounts()
@@ -93,6 +101,9 @@ class MapMetrics:
     def update(self, pred: torch.Tensor, target: torch.Tensor, observation: torch.Tensor) -> None:
         pred = pred.detach().float().to(self.device)
         target = target.detach().to(self.device).float()
+        # one check naming the batch before any score: a NaN map fails, it never averages in
+        check_maps(pred, target, f"MapMetrics ({', '.join(self.names)})", batch=self._batches)
+        self._batches += 1
         mask = unobserved_mask(observation.detach().to(self.device))
         if mask.shape != pred.shape:
             raise ValueError(

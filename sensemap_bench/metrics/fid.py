@@ -105,7 +105,7 @@ class FIDMetric(nn.Module):
         return torch.cat(out) if out else torch.empty(0, FEATURE_DIM)
 
     def update(self, pred: torch.Tensor, target: torch.Tensor) -> None:
-        check_maps(pred, target, "fid")
+        check_maps(pred, target, "fid", batch=len(self._pred))
         self._pred.append(self.features(pred))
         self._target.append(self.features(target))
 

@@ -36,6 +36,7 @@ class LPIPSMetric(nn.Module):
         self.net = backbones.lpips_alex(self.pretrained, seed)
         self._sum = 0.0
         self._count = 0
+        self._batches = 0
 
     @property
     def weights_tag(self) -> str:
@@ -45,8 +46,8 @@ class LPIPSMetric(nn.Module):
         return super().train(False)
 
     @torch.no_grad()
-    def forward(self, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-        check_maps(pred, target, "lpips")
+    def forward(self, pred: torch.Tensor, target: torch.Tensor, batch: int | None = None) -> torch.Tensor:
+        check_maps(pred, target, "lpips", batch=batch)
         if min(pred.shape[-2:]) < MIN_SIZE:
             raise ValueError(
                 f"lpips: AlexNet needs maps of at least {MIN_SIZE}×{MIN_SIZE}, got {tuple(pred.shape[-2:])}"
@@ -57,9 +58,10 @@ class LPIPSMetric(nn.Module):
         return self.net(x, y, normalize=False).flatten()
 
     def update(self, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-        d = self(pred, target)
+        d = self(pred, target, batch=self._batches)
         self._sum += float(d.double().sum())
         self._count += d.numel()
+        self._batches += 1
         return d
 
     def compute(self) -> float:
@@ -68,4 +70,4 @@ class LPIPSMetric(nn.Module):
         return self._sum / self._count
 
     def reset(self) -> None:
-        self._sum, self._count = 0.0, 0
+        self._sum, self._count, self._batches = 0.0, 0, 0

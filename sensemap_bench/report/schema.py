@@ -259,6 +259,11 @@ STATS_CMD = "python -m sensemap_bench task=stats experiment={study}"
 STATS_SPLIT = "all"
 STATS_FRAMES = (0, 2)
 STATISTICS = ("mean", "max", "min", "std", "var")
+#: Rows whose per-crop value can be undefined, and why (the CSV's ``excluded`` column counts those crops).
+STATS_EXCLUDABLE = MappingProxyType({
+    "ratio_free_obstacle": "no ground-truth obstacle pixel",
+    "coverage": "no ground-truth free pixel",
+})
 
 
 def stats_table(table_id: str, csv_table: str, title: str, rows: tuple[tuple[str, str], ...], fmt: str,

@@ -203,8 +203,26 @@ def build_stats_tables(run: pd.Series | None, stats: pd.DataFrame | None, study:
             else:
                 cells = stats_cells(stats, spec, row)
             rows.append(RowResult(row, ref, cells, None if ref else row.command.format(study=study)))
-        out.append(TableResult(spec, tuple(rows), skipped if spec is schema.TABLE1 else ()))
+        notes = stats_exclusions(stats, spec) if ref is not None else ()
+        out.append(TableResult(spec, tuple(rows), skipped if spec is schema.TABLE1 else (), notes))
     return out
+
+
+def stats_exclusions(stats: pd.DataFrame, spec: schema.TableSpec) -> tuple[str, ...]:
+    """"<row>: N crops excluded" for each row whose statistics left crops out (Table 2's ratio needs an
+    obstacle, Table 3's coverage a free pixel), from the stats CSV's ``excluded`` column."""
+    if "excluded" not in stats.columns:
+        return ()
+    out = []
+    for row in spec.rows:
+        csv_row, frame = row.id.rsplit("@", 1)
+        sel = stats[(stats["split"].astype(str) == schema.STATS_SPLIT) & (stats["table"] == row.filters["table"])
+                    & (stats["row"] == csv_row) & (stats["frame"].astype(int) == int(frame))]
+        n = pd.to_numeric(sel["excluded"], errors="coerce").dropna()
+        if csv_row in schema.STATS_EXCLUDABLE and not n.empty:
+            out.append(f"{row.label}: {int(n.iloc[-1]):,} crop(s) excluded from every statistic "
+                       f"({schema.STATS_EXCLUDABLE[csv_row]}).")
+    return tuple(out)
 
 
 def relative_change(new: float | None, base: float | None) -> float | None:

@@ -34,10 +34,11 @@ class EvalSettings:
 
 
 @torch.no_grad()
-def single_map_latency_ms(model: nn.Module, shape: tuple[int, int, int], reps: int, device) -> float:
-    """Median wall time of one forward pass on one C×H×W map (after 2 warm-up passes), in ms."""
+def single_map_latency_ms(model: nn.Module, shape: tuple[int, int, int], reps: int, device) -> float | None:
+    """Median wall time of one forward pass on one C×H×W map (after 2 warm-up passes), in ms; ``None``
+    when ``reps`` is 0 (not measured, so not logged)."""
     if reps <= 0:
-        return float("nan")
+        return None
     was_training = model.training
     model.eval()
     x = torch.zeros((1, *shape), device=device)
@@ -80,13 +81,29 @@ def evaluate_predictor(model: nn.Module, loader: Iterable, settings: EvalSetting
         break
     out = {f"test/{k}": float(v) for k, v in scores.items() if k != "params"}
     out["params/total"] = float(sum(p.numel() for p in model.parameters()))
-    if shape is not None:
-        out["test/latency_ms"] = single_map_latency_ms(model, shape, settings.latency_reps, device)
+    latency = single_map_latency_ms(model, shape, settings.latency_reps, device) if shape is not None else None
+    if latency is not None:
+        out["test/latency_ms"] = latency
     return out
 
 
+class NonFiniteMetrics(ValueError):
+    """An evaluation produced NaN/inf scores: the run is broken, not a result (it ends FAILED)."""
+
+
 def log_results(run: TrackedRun, results: dict[str, float], step: int = 0, artifact: str = TEST_JSON) -> None:
-    """Test metrics as MLflow metrics and as a JSON artifact (NaNs are kept out of the metrics)."""
-    finite = {k: v for k, v in results.items() if np.isfinite(v)}
-    run.log_metrics(finite, step=step)
+    """Test metrics as MLflow metrics and as a JSON artifact.
+
+    A non-finite score is never dropped silently: everything is written first (the JSON keeps it, the
+    finite ones become metrics, the tag ``nonfinite_metrics`` names the rest), then
+    ``NonFiniteMetrics`` names them, so the run ends FAILED instead of FINISHED without them."""
+    bad = sorted(k for k, v in results.items() if not np.isfinite(v))
+    run.log_metrics({k: v for k, v in results.items() if k not in bad}, step=step)
     run.log_dict(results, artifact)
+    if bad:
+        run.set_tags({"nonfinite_metrics": ",".join(bad)})
+        raise NonFiniteMetrics(
+            "evaluation gave non-finite "
+            + ", ".join(f"{k}={results[k]}" for k in bad)
+            + f" (kept in artifact {artifact}); the other metrics were logged"
+        )

@@ -62,3 +62,25 @@ def test_contact_sheet(tiny_dataset, tmp_path):
     out = stats.contact_sheet(tiny_dataset, tmp_path / "sheet.png", n=4)
     img = layout.cv2.imread(str(out))
     assert img is not None and img.shape[0] > 100 and img.shape[1] > 100
+
+
+def test_crops_without_an_obstacle_are_counted_as_excluded_from_the_ratio():
+    import pandas as pd
+
+    # four 10×10 crops: two with obstacles (ratio 90/10 = 9 and 80/20 = 4), one all free (no ratio), one all obstacle (ratio 0)
+    counts = pd.DataFrame({
+        "split": ["train"] * 4, "name": list("abcd"), "frame": 0, "obs_free": [10, 10, 10, 0],
+        "obs_unknown": [90, 90, 90, 100], "obs_obstacle": 0, "gt_free": [90, 80, 100, 0],
+        "gt_obstacle": [10, 20, 0, 100], "area": 100,
+    })  # fmt: skip
+    result = stats.compute_tables(counts)
+    t = result.table[(result.table.split == "all")].set_index(["row", "statistic"])
+    assert t.loc[("ratio_free_obstacle", "mean"), "ours"] == pytest.approx((9 + 4 + 0) / 3)
+    assert t.loc[("ratio_free_obstacle", "mean"), "excluded"] == 1
+    assert t.loc[("coverage", "mean"), "excluded"] == 1  # the all-obstacle crop has no free pixel
+    assert (t.loc[("free", "mean"), "excluded"] == 0).all()  # Table 1's and Table 2's free rows
+    md = stats.markdown(result, "handmade")
+    assert "ratio_free_obstacle: 1 crop(s) excluded from every statistic (no ground-truth obstacle pixel" in md
+    assert "coverage: 1 crop(s) excluded" in md
+    metrics = stats.headline(result)
+    assert metrics["frame0/ratio_free_obstacle_excluded"] == 1 and metrics["frame0/coverage_excluded"] == 1

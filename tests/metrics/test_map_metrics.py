@@ -81,3 +81,44 @@ def test_update_compute_and_errors(maps):
         mm.update(torch.randn_like(gt) * 4, gt, observation_of(gt, 64))
     with pytest.raises(KeyError, match="'input' and 'target'"):
         default_unpack({"x": 1})
+
+
+def test_a_nan_prediction_fails_every_metric_naming_it_and_the_batch(maps):
+    from sensemap_bench.metrics import FIDMetric, LPIPSMetric, ssim
+
+    gt = maps["gt"][:2]
+    obs = observation_of(gt, 32)
+    nan = gt.clone()
+    nan[1, 0, 5, 7] = float("nan")
+    mm = MapMetrics(pretrained=False, seed=0)
+    mm.update(gt, gt, obs)  # batch 0 is fine
+    with pytest.raises(ValueError, match=r"MapMetrics \(ssim, mse, iou/f1, lpips, fid\), batch 1: pred has 1 "
+                                         r"non-finite value\(s\) \(NaN/inf\)"):
+        mm.update(nan, gt, obs)
+    assert mm.compute()["n_samples"] == 2, "the failed batch added nothing"
+    with pytest.raises(ValueError, match=r"^ssim: pred has 1 non-finite"):
+        ssim(nan, gt)
+    lp, fid = LPIPSMetric(False, 0), FIDMetric(False, 0)
+    lp.update(gt, gt)
+    with pytest.raises(ValueError, match=r"^lpips, batch 1: pred has 1 non-finite"):
+        lp.update(nan, gt)
+    with pytest.raises(ValueError, match=r"^fid, batch 0: target has 1 non-finite"):
+        fid.update(gt, nan)
+
+
+def test_evaluation_of_a_nan_model_fails_naming_the_batch(maps):
+    gt = maps["gt"][:2]
+
+    class NaNAfterFirst(nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.calls = nn.Parameter(torch.tensor(0.0), requires_grad=False)
+
+        def forward(self, x):
+            self.calls += 1
+            out = 20.0 * (gt[: len(x)] - 0.5)
+            return out * float("nan") if self.calls > 1 else out
+
+    loader = [(observation_of(gt, 32), gt), (observation_of(gt, 32), gt)]
+    with pytest.raises(ValueError, match=r"MapMetrics \(ssim, mse, iou/f1\), batch 1: pred has 8192 non-finite"):
+        MapMetrics(pretrained=False, lpips=False, fid=False).evaluate(NaNAfterFirst(), loader)

@@ -54,3 +54,14 @@ def test_mask_restricts_counts():
     assert obstacle_iou(pred, gt) == pytest.approx(0.5)
     assert obstacle_iou(pred, gt, mask) == 1.0
     assert confusion_counts(pred, gt, mask).total == 2
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+def test_a_non_finite_pixel_is_an_error_not_a_free_cell(bad):
+    gt = m([[1.0, 1.0], [0.0, 0.0]])
+    pred = m([[0.9, bad], [0.1, 0.1]])  # thresholded, NaN > 0.5 is False: it would have been "free"
+    for score in (confusion_counts, obstacle_iou, obstacle_f1):
+        with pytest.raises(ValueError, match=r"confusion_counts: pred has 1 non-finite value\(s\) \(NaN/inf\) of 4"):
+            score(pred, gt)
+    with pytest.raises(ValueError, match=r"confusion_counts: target has 1 non-finite"):
+        confusion_counts(gt, pred)
