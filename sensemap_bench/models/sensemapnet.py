@@ -1,22 +1,32 @@
 """SenseMapNet: the paper's dual-branch map predictor (a conv UNet and a ViT branch feeding its decoder).
 
 The paper publishes no code; this is our reconstruction, sized to its Table 5 (14.36 M at base 16,
-39.35 M at base 32, at 640×640 input). The ratio 39.35/14.36 = 2.74 means the transformer is a
-fixed-size part and only the conv widths scale with ``base``. Ours: 14.44 M (+0.6 %) and 39.45 M
-(+0.3 %), of which the ViT branch (patch embedding, position embeddings, layers) is 5.41 M.
+39.35 M at base 32, at 640×640 input). The base value sets both the conv channels and the
+transformer's embedding dimension (paper Sec. 4.2, source line 148), so ``base`` alone scales the
+model: embedding ``12·base`` (192 / 384), 64-dimensional heads (3 / 6), MLP ``6·embedding``
+(1152 / 2304): the ViT branch keeps its shape and grows ~4× with its width, as the conv layers do.
+
+Design choice for the size (the paper gives the totals only): scaling everything with ``base``
+would make Large 3.9× the base model (56.4 M), while the paper's ratio is 39.35/14.36 = 2.74. What
+closes the gap is a channel cap, ``max_width`` = 320: the conv widths ``base·mults`` stop at 320
+channels, which only the two deepest levels of Large reach (512 → 320 at 1/16 and 1/32; base 16
+tops out at 256 and is untouched). The deep levels are where most parameters sit (a 3×3 conv at 512
+channels is 2.4 M) and where the maps are smallest (20×20 at 640 px), so the cap costs little
+capacity per pixel while the transformer, which sees those scales globally, doubles in width.
+Ours: 14.44 M (+0.6 %) and 38.76 M (−1.5 %); the ViT branch (patch embedding, position embeddings,
+layers) is 5.41 M and 20.25 M.
 
 Design (all constructor arguments):
 
-* **Conv branch** — a UNet with six levels, widths ``base·(1, 2, 4, 8, 16, 16)`` at scales
-  1, 1/2 … 1/32; two 3×3 conv-BN-ReLU per level, max-pool down, 2×2 transposed-conv up.
+* **Conv branch** — a UNet with six levels, widths ``min(base·(1, 2, 4, 8, 16, 16), max_width)``
+  at scales 1, 1/2 … 1/32; two 3×3 conv-BN-ReLU per level, max-pool down, 2×2 transposed-conv up.
 * **ViT branch** — the input is cut into non-overlapping 32×32 patches (the patch equals the
-  bottleneck stride, 400 tokens at 640×640), linearly projected to 192, given learned position
-  embeddings and passed through 8 pre-norm Transformer layers (3 heads, MLP 1152, attention by
-  ``F.scaled_dot_product_attention``).
+  bottleneck stride, 400 tokens at 640×640), linearly projected to the embedding (192 at base 16),
+  given learned position embeddings and passed through 8 pre-norm Transformer layers (3 heads,
+  MLP 1152 at base 16; attention by ``F.scaled_dot_product_attention``).
 * **Four parts** — as in UNETR, the token states after layers 2, 4, 6, 8 (each layer-normed) are the
   four equal parts. Reshaped to a 1/32 feature map, the deepest part enters the bottleneck through a
-  3×3 conv-BN-ReLU (mixing neighbouring tokens; its 192·9 fan-in also sets the base-16/base-32 size
-  ratio); the others are raised by their own stacks of 1, 2, 3 transposed convs (2×2 stride 2, BN,
+  3×3 conv-BN-ReLU (mixing neighbouring tokens); the others are raised by their own stacks of 1, 2, 3 transposed convs (2×2 stride 2, BN,
   ReLU; each lands on the width of the level it reaches) to 1/16, 1/8 and 1/4. At each of those four
   levels the part is concatenated with the conv skip connection and the upsampled decoder state; the
   1/2 and full-resolution levels get the global context through the decoder path.
@@ -82,8 +92,16 @@ class TransformerLayer(nn.Module):
         return x + self.mlp(self.norm2(x))
 
 
+#: The ViT branch's sizes per unit of ``base`` (base 16: embedding 192, 3 heads, MLP 1152).
+EMBED_PER_BASE = 12
+HEAD_DIM = 64
+MLP_RATIO = 6
+
+
 class SenseMapNet(MapPredictor):
-    """Dual-branch UNet + ViT map predictor; ``base`` scales the conv widths (16 here, 32 for Large)."""
+    """Dual-branch UNet + ViT map predictor; ``base`` scales the conv widths and the embedding (16 here,
+    32 for Large). ``embed_dim``/``num_heads``/``mlp_dim`` ``None`` = derived from ``base``
+    (12·base, embed/64, 6·embed); ``max_width`` caps the conv widths (``None``: no cap)."""
 
     def __init__(
         self,
@@ -92,13 +110,18 @@ class SenseMapNet(MapPredictor):
         base: int = 16,
         width_mults: Sequence[int] = (1, 2, 4, 8, 16, 16),
         convs_per_level: int = 2,
-        embed_dim: int = 192,
+        embed_dim: int | None = None,
         depth: int = 8,
-        num_heads: int = 3,
-        mlp_dim: int = 1152,
+        num_heads: int | None = None,
+        mlp_dim: int | None = None,
         img_size: int = 640,
+        max_width: int | None = 320,
     ) -> None:
         super().__init__()
+        embed_dim = int(embed_dim or EMBED_PER_BASE * base)
+        num_heads = int(num_heads or max(1, embed_dim // HEAD_DIM))
+        mlp_dim = int(mlp_dim or MLP_RATIO * embed_dim)
+        self.embed_dim = embed_dim
         n_levels = len(width_mults)
         if n_levels < 5:
             raise ValueError(f"SenseMapNet needs >= 5 conv levels (4 transformer scales), got {n_levels}")
@@ -110,7 +133,7 @@ class SenseMapNet(MapPredictor):
         if img_size % self.patch_size:
             raise ValueError(f"SenseMapNet img_size must be a multiple of {self.patch_size}, got {img_size}")
         self.img_size = img_size
-        w = [base * m for m in width_mults]
+        w = [min(base * m, max_width) if max_width else base * m for m in width_mults]
         self.widths = w
         bottom = n_levels - 1
 
@@ -220,7 +243,8 @@ def _init_weights(m: nn.Module) -> None:
 
 
 class SenseMapNetLarge(SenseMapNet):
-    """SenseMapNet at base width 32 (paper: 39.35 M parameters); the transformer is unchanged."""
+    """SenseMapNet at base 32 (paper: 39.35 M parameters): conv widths and embedding both doubled,
+    the two deepest levels capped at ``max_width`` (see the module docstring)."""
 
     def __init__(self, base: int = 32, **kwargs: Any) -> None:
         super().__init__(base=base, **kwargs)

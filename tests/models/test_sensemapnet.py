@@ -48,10 +48,10 @@ def test_four_parts_feed_four_decoder_scales():
 def test_position_embedding_interpolates_to_any_multiple_of_32():
     torch.manual_seed(0)
     model = SenseMapNet(base=4, img_size=64).eval()
-    assert model.pos_embed.shape == (1, 192, 2, 2)
+    assert model.pos_embed.shape == (1, 48, 2, 2)  # the embedding follows the base: 12 * 4
     assert model.position_embedding(2, 2) is model.pos_embed  # trained size: used as is
     resized = model.position_embedding(3, 5)
-    assert resized.shape == (1, 192, 3, 5)
+    assert resized.shape == (1, 48, 3, 5)
     with torch.no_grad():
         out = model(one_hot_batch(1, 96, 160))  # non-square, other than img_size
     assert out.shape == (1, 1, 96, 160) and torch.isfinite(out).all()
@@ -68,11 +68,22 @@ def test_param_count_depends_on_token_grid_only_through_position_embedding(model
         model.count_parameters_at(100, 64)
 
 
-def test_large_shares_the_transformer_and_doubles_conv_widths(models):
+def test_base_sets_conv_widths_and_the_transformer_embedding(models):
+    """Paper Sec. 4.2 (source line 148): base 32 doubles the conv channels *and* the embedding; the
+    channel cap (max_width 320) keeps Large's two deepest levels at 320 (Table 5's 39.35 M)."""
     small, large = models["sensemapnet"], models["sensemapnet_large"]
-    assert large.widths == [2 * w for w in small.widths]
+    assert small.widths == [16, 32, 64, 128, 256, 256]
+    assert large.widths == [32, 64, 128, 256, 320, 320]
+    assert (small.embed_dim, large.embed_dim) == (192, 384)
+    assert small.layers[0].attn.num_heads == 3 and large.layers[0].attn.num_heads == 6
+    assert small.layers[0].mlp[0].out_features == 1152 and large.layers[0].mlp[0].out_features == 2304
+    assert large.pos_embed.shape == (1, 384, 20, 20)
 
     def transformer(m):
         return sum(p.numel() for n, p in m.named_parameters() if n.startswith(("patch", "pos", "layers.")))
 
-    assert transformer(small) == transformer(large)
+    assert transformer(small) == 5_408_448 and transformer(large) == 20_254_080
+    assert abs(large.count_parameters() / 39.35e6 - 1) <= 0.03 and large.count_parameters() == 38_759_745
+    # without the cap every part would scale: 3.9x the base model, far from the paper's 2.74x
+    uncapped = param_count({"_target_": "sensemap_bench.models.sensemapnet.SenseMapNetLarge", "max_width": None})
+    assert uncapped / small.count_parameters() > 3.8
