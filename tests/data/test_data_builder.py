@@ -188,3 +188,25 @@ def test_interleaved_sources_each_keep_the_split_ratio(tmp_path):
 
     worlds = test_worlds(cfg, WorldSettings.from_cfg(cfg), 4)
     assert sorted(w.map_id.split("-")[0] for w in worlds) == ["apartment", "apartment", "office", "office"]
+
+
+def test_runs_are_tagged_with_the_dataset_they_resolve_to(tmp_path, tiny_dataset):
+    absent = tiny_cfg(tmp_path, "dataset=kth_houseexpo", f"paths.shared_data={tmp_path / 'absent'}", base=NO_SOURCE)
+    tags = identity.dataset_tags(absent)
+    assert tags == {"dataset_id": identity.dataset_id(absent), "dataset_name": "procedural",
+                    "dataset_fallback": "true"}
+    assert tags["dataset_id"].startswith("procedural-")
+    (tmp_path / "kth_floorplans" / "xml").mkdir(parents=True)
+    (tmp_path / "houseexpo").mkdir()
+    real = tiny_cfg(tmp_path, "dataset=kth_houseexpo", f"paths.shared_data={tmp_path}", base=NO_SOURCE)
+    assert identity.dataset_tags(real) == {"dataset_id": identity.dataset_id(real), "dataset_name": "kth_houseexpo",
+                                           "dataset_fallback": "false"}
+    folder = tiny_cfg(tmp_path, "dataset=sensemap_png", f"dataset.root={tiny_dataset}", base=NO_SOURCE)
+    assert identity.dataset_tags(folder) == {"dataset_id": tiny_dataset.name, "dataset_name": "sensemap_png",
+                                             "dataset_fallback": "false"}
+
+
+def test_input_side_is_the_loaders_resize_else_the_crop(tmp_path):
+    assert identity.input_px_of(tiny_cfg(tmp_path)) == 32
+    assert identity.input_px_of(tiny_cfg(tmp_path, "dataset.loader.resize=16")) == 16
+    assert identity.input_px_of(tiny_cfg(tmp_path, "dataset.crop_size=null", "world.crop_half_px=40")) == 80

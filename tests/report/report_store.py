@@ -154,7 +154,8 @@ def build_store(root: Path) -> Store:
     image_dir = schema.TRAIN_IMAGES[0]
 
     def base(task: str, scale: str = "demo", **extra) -> dict:
-        return {"task": task, "scale": scale, "dataset": "procedural", "experiment": scale,
+        return {"task": task, "scale": scale, "dataset": "procedural", "dataset_name": "procedural",
+                "dataset_fallback": "false", "experiment": scale,
                 "git_commit": "abc", "package_version": "0.1.0", **extra}
 
     def log_grids(rid: str) -> None:

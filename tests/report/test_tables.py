@@ -262,3 +262,64 @@ def test_explorer_purpose_runs_stay_out_of_the_model_tables():
          "tags.purpose": None},
     ])
     assert list(query.candidates(frame, "train", row.filters, row.exclude).run_id) == ["table"]
+
+
+def test_a_run_shows_the_data_it_used_never_a_fallback_under_the_real_name():
+    import pandas as pd
+
+    from sensemap_bench.report.tables import dataset_label
+
+    def run(**tags):
+        return pd.Series({f"tags.{k}": v for k, v in tags.items()})
+
+    assert dataset_label(run(dataset="kth", dataset_name="kth", dataset_fallback="false")) == "kth"
+    fallback = run(dataset="kth_houseexpo", dataset_name="procedural", dataset_fallback="true",
+                   dataset_id="procedural-0123abcd4567")
+    assert dataset_label(fallback) == "procedural (fallback for kth_houseexpo)"
+    # older runs: the name inside dataset_id, else the request marked unverified
+    assert dataset_label(run(dataset="kth_houseexpo", dataset_id="procedural-0123abcd4567")) == \
+        "procedural (fallback for kth_houseexpo)"
+    assert dataset_label(run(dataset="kth_houseexpo")) == "kth_houseexpo (unverified)"
+    assert dataset_label(run()) == "?"
+
+
+def test_table6_notes_name_each_explorers_predictor_run_loss_and_input_size():
+    import pandas as pd
+
+    from sensemap_bench.report.tables import Cell, RowResult, TableResult, predictor_notes, run_ref
+
+    frame = pd.DataFrame([
+        {"run_id": "f1", "experiment_id": "1", "start_time": 1, "tags.explorer": "frontier"},
+        {"run_id": "s1", "experiment_id": "1", "start_time": 2, "tags.explorer": "sensemap",
+         "tags.predictor_run_id": "trainrun1", "tags.predictor_model": "sensemapnet", "tags.predictor_loss": "mix",
+         "tags.predictor_input_px": "64"},
+        {"run_id": "l1", "experiment_id": "1", "start_time": 3, "tags.explorer": "sensemap_large",
+         "tags.predictor_checkpoint": "/ck/best.ckpt", "tags.predictor_model": "sensemapnet_large",
+         "tags.predictor_loss": "mix", "tags.predictor_input_px": "640"},
+    ])
+    rows = tuple(RowResult(spec_row, run_ref(frame.iloc[i], UI), {"time_s": Cell(None, None)}, None)
+                 for i, spec_row in enumerate(schema.TABLE6.rows))
+    notes = predictor_notes(TableResult(schema.TABLE6, rows, ()), frame)
+    assert notes == (
+        "SenseMap: predictor from training run trainrun1 (model sensemapnet, loss mix, input 64 px).",
+        "SenseMapLarge: predictor from checkpoint /ck/best.ckpt (model sensemapnet_large, loss mix, input 640 px).",
+    )
+
+
+def test_table2_and_3_say_how_many_crops_a_statistic_excluded():
+    import pandas as pd
+
+    from sensemap_bench.report.tables import stats_exclusions
+
+    stats = pd.DataFrame([
+        {"split": "all", "frame": f, "table": t, "row": r, "statistic": "mean", "ours": 1.0, "paper": 1.0,
+         "excluded": n}
+        for f in (0, 2) for t, r, n in (("table2_gt_pixels", "free", 0), ("table2_gt_pixels", "ratio_free_obstacle", 7),
+                                        ("table3_coverage", "coverage", 1))
+    ])
+    assert stats_exclusions(stats, schema.TABLE2) == (
+        "Ratio free/obstacle: 7 crop(s) excluded from every statistic (no ground-truth obstacle pixel).",
+        "Ratio free/obstacle (+2-px frame): 7 crop(s) excluded from every statistic (no ground-truth obstacle pixel).",
+    )
+    assert stats_exclusions(stats, schema.TABLE3)[0].startswith("Coverage: 1 crop(s) excluded")
+    assert stats_exclusions(stats.drop(columns="excluded"), schema.TABLE2) == ()
