@@ -126,11 +126,19 @@ def crop_size_of(dataset: Mapping[str, Any], world: Mapping[str, Any]) -> int:
 
 def input_px_of(cfg: DictConfig | Mapping[str, Any]) -> int:
     """Side of the crops a model trained on ``cfg``'s dataset sees: the loader's ``resize``, else the
-    stored crop side (``crop_size_of``). The explorer's predictor must have been trained at this size."""
+    stored crop side (an existing ``dataset.root``: its first sample; else ``crop_size_of``). The
+    explorer's predictor must have been trained at this size."""
     dataset = _plain(cfg["dataset"])
     resize = (dataset.get("loader") or {}).get("resize")
     if resize:
         return int(resize)
+    if dataset.get("root"):
+        from sensemap_bench.data import layout
+
+        root = Path(str(dataset["root"]))
+        index = layout.scan_layout(root)
+        split = "train" if index["train"] else "test"
+        return int(layout.read_obs(layout.obs_path(root, split, index[split][0])).shape[0])
     return crop_size_of(dataset, _plain(cfg.get("world")) or {})
 
 

@@ -206,7 +206,9 @@ def test_runs_are_tagged_with_the_dataset_they_resolve_to(tmp_path, tiny_dataset
                                              "dataset_fallback": "false"}
 
 
-def test_input_side_is_the_loaders_resize_else_the_crop(tmp_path):
+def test_input_side_is_the_loaders_resize_else_the_crop(tmp_path, tiny_dataset):
     assert identity.input_px_of(tiny_cfg(tmp_path)) == 32
     assert identity.input_px_of(tiny_cfg(tmp_path, "dataset.loader.resize=16")) == 16
     assert identity.input_px_of(tiny_cfg(tmp_path, "dataset.crop_size=null", "world.crop_half_px=40")) == 80
+    assert identity.input_px_of(tiny_cfg(tmp_path, "dataset=sensemap_png", f"dataset.root={tiny_dataset}",
+                                         base=NO_SOURCE)) == 32
