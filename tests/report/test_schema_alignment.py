@@ -50,7 +50,12 @@ def test_image_folders_and_tags_match_the_tasks():
     explore_src = inspect.getsource(explore.run)
     assert 'log_artifacts(tmp, "explore")' in explore_src and '"curves.csv"' in explore_src
     assert schema.CURVE_ARTIFACT == "explore/curves.csv" and '/ "maps" /' in explore_src
-    assert 'f"predictor_{k}"' in explore_src and schema.TAG_PREDICTOR_RUN == "predictor_run_id"
+    # the predictor tags the report reads are the ones the lookup returns and the task sets
+    from omegaconf import OmegaConf
+
+    oracle = explore.resolve_predictor_source(OmegaConf.create({"predictor": {"oracle": True}}), "unused://")
+    assert oracle.tags == {schema.TAG_PREDICTOR_ORACLE: "True"} and "**pred_tags" in explore_src
+    assert schema.TAG_PREDICTOR_RUN == "predictor_run_id"
     assert "source_run_id=run_id" in inspect.getsource(evaluate.run)
     stats_src = inspect.getsource(stats.run)
     assert '"dataset_stats.csv"' in stats_src and 'log_artifact(path, "stats")' in stats_src

@@ -122,6 +122,12 @@ def test_sweep_of_two_models_and_two_losses_gives_four_finished_children(root, c
         best = client.download_artifacts(run_id, "checkpoints/best.ckpt", str(tmp_path / run_id / "ck"))
         slim = torch.load(best, map_location="cpu", weights_only=False)
         assert slim["weights_only"] is True and "optimizer_states" not in slim and slim["state_dict"]
+        # it describes itself: the model config, the side it trained at and its loss
+        row = children.set_index("run_id").loc[run_id]
+        hp = slim["hyper_parameters"]
+        assert hp["input_px"] == 32 and hp["loss"] == row["tags.loss"]
+        assert hp["model_cfg"]["name"] == row["tags.model"]
+        assert (row["tags.input_px"], row["tags.dataset_id"], row["tags.dataset_fallback"]) == ("32", "ds", "false")
     # a finished fit keeps best/last only: the *.prev.ckpt fallbacks are for unfinished fits
     folders = list((root / "outputs" / "checkpoints").iterdir())
     assert len(folders) == 4
@@ -195,6 +201,7 @@ def test_sigkilled_training_resumes_into_the_same_run_and_evaluates(root, conf, 
     assert len(evals) == 1 and evals[0].info.status == "FINISHED"
     ev = evals[0]
     assert ev.data.tags["source_run_id"] == run_id and ev.data.tags["model"] == "unet"
+    assert ev.data.tags["dataset_id"] == run.data.tags["dataset_id"] == "ds"
     assert ev.data.metrics["test/ssim"] == pytest.approx(run.data.metrics["test/ssim"], abs=1e-6)
     assert ev.data.metrics["test/iou_unobserved"] == pytest.approx(
         run.data.metrics["test/iou_unobserved"], abs=1e-9
