@@ -26,7 +26,8 @@ Design (all constructor arguments):
   MLP 1152 at base 16; attention by ``F.scaled_dot_product_attention``).
 * **Four parts** — as in UNETR, the token states after layers 2, 4, 6, 8 (each layer-normed) are the
   four equal parts. Reshaped to a 1/32 feature map, the deepest part enters the bottleneck through a
-  3×3 conv-BN-ReLU (mixing neighbouring tokens); the others are raised by their own stacks of 1, 2, 3 transposed convs (2×2 stride 2, BN,
+  3×3 conv-BN-ReLU (mixing neighbouring tokens); the others are raised by their own stacks of
+  1, 2, 3 transposed convs (2×2 stride 2, BN,
   ReLU; each lands on the width of the level it reaches) to 1/16, 1/8 and 1/4. At each of those four
   levels the part is concatenated with the conv skip connection and the upsampled decoder state; the
   1/2 and full-resolution levels get the global context through the decoder path.

@@ -121,7 +121,7 @@ def fitted(tmp_path_factory):
 def test_checkpoint_of_a_real_fit_describes_itself_and_loads_through_the_explorer(fitted, tmp_path):
     from omegaconf import OmegaConf
 
-    from sensemap_bench.tasks.explore import build_explorer, resolve_predictor_source, WorldSettings
+    from sensemap_bench.tasks.explore import WorldSettings, build_explorer, resolve_predictor_source
     from sensemap_bench.train.checkpoints import export_weights
 
     cfg, best, module = fitted
