@@ -13,6 +13,12 @@ nu: 0.5
 # pixels times meters_per_pixel, so the weights do not change with the map resolution)
 w_prob: 10.0
 w_dis: 1.0
+# C.dis of Eq. 7: "path" = path length to the cluster's waypoint (ours), "centroid" = straight-line
+# distance from the robot to the cluster centroid (the paper, source line 233)
+distance: path
+# true: after every fusion and scan, reset the cells the LiDAR saw to what it saw (ours, not in Alg. 2);
+# false: M_PROB is Eq. 6 alone (Alg. 2 as written)
+observed_override: true
 # predict after every predict_every-th scan
 predict_every: 1
 # the reconstructed map: M_PROB < binarize_at is free

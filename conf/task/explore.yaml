@@ -14,7 +14,9 @@ progress: true
 pngs: 4
 episode:
   step_m: 0.25
-  max_time_s: 1800.0
+  # simulated seconds; more than 2x the paper's frontier mean (2,335.56 s, Table 6, source line 432), so
+  # the baseline finishes by exploring; episodes that still hit a limit are counted (episodes_hit_limit)
+  max_time_s: 5000.0
   max_steps: 20000
   linear_speed_mps: ${world.robot.linear_speed_mps}
   angular_speed_rps: ${world.robot.angular_speed_rps}

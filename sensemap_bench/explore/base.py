@@ -4,7 +4,8 @@ An explorer keeps its own *planning map* (the observation map for the classic ex
 probability map for SenseMap), classifies it into free / uncertain / obstacle, finds frontier
 clusters between free and uncertain, scores them (``score``, the one thing subclasses change), and
 sends the robot to the best reachable one. Distances are path lengths over the passable region
-(free cells not within the robot radius of an obstacle), so "nearest" means nearest to drive to; a
+(free cells not within the robot radius of an obstacle), so "nearest" means nearest to drive to
+(``distance="centroid"``: the straight line to the cluster centroid instead, as the paper's Eq. 7); a
 cluster that cannot be reached is known at once from the region's 4-connected component and skipped,
 and one Dijkstra from the robot, stopped once no farther cluster can be cheaper, gives the rest.
 
@@ -74,11 +75,22 @@ class FrontierExplorerBase:
     """
 
     name = "base"
+    #: the map M of ρ (Eq. 11) and of RA (Eq. 12) for this explorer (explore/metrics.py says why)
+    rho_map = "observation"
+    ra_map = "observation (free cells; the paper reports no RA without a prediction)"
+
+    #: how a cluster's distance is measured: "path" (the path length to its waypoint, what the robot
+    #: will drive) or "centroid" (straight-line distance from the robot to the cluster's centroid, as the
+    #: paper's Eq. 7 C.dis, source line 233)
+    DISTANCES = ("path", "centroid")
 
     def __init__(self, min_cluster_m: float = 0.25, goal_tolerance_m: float = 0.1,
-                 frontier_connectivity: int = 8):
+                 frontier_connectivity: int = 8, distance: str = "path"):
         if min_cluster_m < 0 or goal_tolerance_m < 0:
             raise ValueError(f"{type(self).__name__}: min_cluster_m and goal_tolerance_m must be >= 0")
+        if distance not in self.DISTANCES:
+            raise ValueError(f"explorer.distance: expected one of {self.DISTANCES}, got {distance!r}")
+        self.distance = distance
         self.min_cluster_m = float(min_cluster_m)
         self.goal_tolerance_m = float(goal_tolerance_m)
         self.frontier_connectivity = int(frontier_connectivity)
@@ -220,8 +232,15 @@ class FrontierExplorerBase:
         if ok.any():
             a, b = self.score_terms(clusters)
             idx = np.flatnonzero(ok)
-            d, local = nearest_target(passable, start, clusters.target[idx], a[idx], b)
             dist = np.full(clusters.n, np.inf)
+            if self.distance == "centroid":
+                # C.dis = |centroid - robot| (Eq. 7 as the paper defines it); then the path to the
+                # cheapest cluster's waypoint only
+                d = np.hypot(clusters.centroid[idx, 0] - start[0], clusters.centroid[idx, 1] - start[1])
+                j = idx[int(np.argmin(a[idx] + b * d))]
+                _, local = nearest_target(passable, start, clusters.target[[j]], a[[j]], b)
+            else:
+                d, local = nearest_target(passable, start, clusters.target[idx], a[idx], b)
             dist[idx] = d
             clusters = replace(clusters, dist=dist)
             cost = np.where(ok, a + b * dist, np.inf)

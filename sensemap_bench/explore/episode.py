@@ -33,6 +33,7 @@ import numpy as np
 from sensemap_bench.explore.astar import disk_kernel
 from sensemap_bench.explore.base import FrontierExplorerBase, Target
 from sensemap_bench.explore.crop import Bounds
+from sensemap_bench.explore.metrics import ra_eq12, ra_recall
 from sensemap_bench.world.robot import MotionModel, Robot
 from sensemap_bench.world.types import FREE, Pose, new_observation_map
 
@@ -42,7 +43,8 @@ class EpisodeSettings:
     """Episode limits and motion; distances in metres, converted with the map's resolution."""
 
     step_m: float = 0.25
-    max_time_s: float = 3600.0
+    #: above 2x the paper's frontier mean (2,335.56 s, Table 6 line 432) so no ordinary episode meets it
+    max_time_s: float = 5000.0
     max_steps: int = 20000
     linear_speed_mps: float = 0.5
     angular_speed_rps: float = 1.0
@@ -87,9 +89,9 @@ class EpisodeResult:
     sim_time_s: float
     compute_s: float
     path_length_m: float
-    coverage: float
-    ra: float
-    ra_precision: float
+    coverage: float  # ρ, Eq. 11: observation map over the explorable region (explore/metrics.py)
+    ra: float  # RA, Eq. 12: precision of the final map's free cells, over the whole map
+    ra_recall: float  # the final map's free cells over the explorable region
     predictions: int
     plans: int
     collisions: int
@@ -114,7 +116,7 @@ class EpisodeResult:
             "stop_reason": self.stop_reason, "steps": self.steps,
             "exploration_time_s": self.sim_time_s, "compute_s": self.compute_s,
             "time_with_compute_s": self.time_with_compute_s, "path_length_m": self.path_length_m,
-            "coverage": self.coverage, "ra": self.ra, "ra_precision": self.ra_precision,
+            "coverage": self.coverage, "ra": self.ra, "ra_recall": self.ra_recall,
             "predictions": self.predictions, "plans": self.plans, "collisions": self.collisions,
             "unreachable_clusters": self.unreachable_clusters, "dropped_targets": len(self.dropped_targets),
             "wall_s": self.wall_s, **{f"t_{k}": v for k, v in self.timings.items()},
@@ -209,7 +211,7 @@ def run_episode(
         seen = seen.union(box) if box is not None else Bounds(0, grid.shape[0], 0, grid.shape[1])
         return box
 
-    def coverage() -> float:
+    def coverage() -> float:  # ρ (Eq. 11), metrics.coverage_eq11 restricted to the scanned box
         sl = seen.slices
         return float(np.count_nonzero((obs[sl] == FREE) & region[sl])) / max(n_region, 1)
 
@@ -287,9 +289,7 @@ def run_episode(
 
     st = explorer.stats
     recon = explorer.reconstruction()
-    n_recon = int(recon.sum())
-    ra = float(np.count_nonzero(recon & region)) / max(n_region, 1)
-    ra_precision = float(np.count_nonzero(recon & (grid == 0))) / n_recon if n_recon else 0.0
+    ra = ra_eq12(recon, grid == 0)
     maps = None
     if keep_maps:
         pred = explorer.prediction_map()
@@ -300,7 +300,7 @@ def run_episode(
     return EpisodeResult(
         explorer=explorer.name, map_id=str(getattr(world, "map_id", "")), start=start, stop_reason=stop,
         steps=step, sim_time_s=sim_t, compute_s=st.prediction_s + st.fusion_s + st.planning_s,
-        path_length_m=path_px * mpp, coverage=covs[-1], ra=ra, ra_precision=ra_precision,
+        path_length_m=path_px * mpp, coverage=covs[-1], ra=ra, ra_recall=ra_recall(recon, region),
         predictions=st.predictions, plans=st.plans, collisions=collisions,
         unreachable_clusters=st.unreachable_seen, dropped_targets=dropped,
         curve_time_s=np.asarray(times), curve_coverage=np.asarray(covs),

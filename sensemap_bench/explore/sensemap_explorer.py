@@ -6,16 +6,19 @@ crop's on-map part (Eq. 6)::
 
     M_PROB = α · pred + (1 − α) · M_PROB            (α = 0.25)
 
-Cells the LiDAR actually saw are then set to what it saw (0 or 1): ``M_PROB[seen] = obs[seen]``,
-done after every fusion *and* after every scan (wherever either wrote), so an observation always wins
-over any prediction (a prediction can only fill cells no beam reached), and a wall seen late
-immediately closes predicted-free paths through it.
+With ``observed_override`` (our addition, not in Alg. 2) the cells the LiDAR actually saw are then
+set to what it saw (0 or 1): ``M_PROB[seen] = obs[seen]``, after every fusion *and* after every scan
+(wherever either wrote), so an observation always wins over any prediction (a prediction can only
+fill cells no beam reached), and a wall seen late immediately closes predicted-free paths through
+it. Without it M_PROB is Eq. 6 alone, as Alg. 2 writes it: starting from 0.5 with α = 0.25, a cell
+needs about six fusions of a "free" prediction before it falls below τ = 0.1.
 
 Classes: free ``M < τ`` (0.1), obstacle ``M > ν`` (0.5), uncertain in between (unknown 0.5 is
 uncertain). Frontiers lie between free and uncertain; clusters are 8-connected; a cluster's cost is
 Eq. 7, ``w_prob·|0.5 − M_PROB| + w_dis·C.dis``, with |0.5 − M| averaged over the uncertain cells
-bordering the cluster and C.dis the path length in metres (weights per metre, i.e. scaled by the
-map resolution); the waypoint is the cheapest cluster's reachable cell nearest its centroid. The
+bordering the cluster and C.dis in metres (weights per metre, i.e. scaled by the map resolution):
+``distance="path"`` the path length to the waypoint (ours), ``"centroid"`` the straight-line
+distance to the cluster's centroid (the paper, source line 233); the waypoint is the cheapest cluster's reachable cell nearest its centroid. The
 final reconstructed map is ``M_PROB < binarize_at`` (0.5: a cell never predicted, still exactly 0.5,
 is not claimed free).
 
@@ -45,10 +48,11 @@ class SenseMapExplorer(FrontierExplorerBase):
     """Frontier exploration on the fused prediction map (module docstring for the rules)."""
 
     name = "sensemap"
+    ra_map = "reconstruction (binarised M_PROB < binarize_at, Alg. 2 line 229)"
 
     def __init__(self, predictor: Predictor, crop_px: int, alpha: float = 0.25, tau: float = 0.1,
                  nu: float = 0.5, w_prob: float = 1.0, w_dis: float = 1.0, predict_every: int = 1,
-                 binarize_at: float = 0.5, **base):
+                 binarize_at: float = 0.5, observed_override: bool = True, **base):
         super().__init__(**base)
         if not 0.0 < alpha <= 1.0:
             raise ValueError(f"explorer.alpha: expected in (0, 1], got {alpha}")
@@ -64,6 +68,7 @@ class SenseMapExplorer(FrontierExplorerBase):
         self.w_prob, self.w_dis = float(w_prob), float(w_dis)
         self.predict_every = int(predict_every)
         self.binarize_at = float(binarize_at)
+        self.observed_override = bool(observed_override)
 
     def reset(self, shape, meters_per_pixel, robot_radius_px, margin_px: float = 1.0) -> None:
         super().reset(shape, meters_per_pixel, robot_radius_px, margin_px)
@@ -77,6 +82,8 @@ class SenseMapExplorer(FrontierExplorerBase):
         touched = changed if changed is not None else Bounds(0, self.shape[0], 0, self.shape[1])
         if step % self.predict_every == 0:
             touched = touched.union(self._predict_and_fuse(obs, pose))
+        if not self.observed_override:
+            return
         t0 = time.perf_counter()
         sl = touched.slices
         np.copyto(self.prob[sl], obs[sl], where=obs[sl] != UNKNOWN)

@@ -29,6 +29,7 @@ from sensemap_bench.report.tables import (
     build_table,
     check_stats,
     exploration_notes,
+    exploration_rule_notes,
 )
 
 log = logging.getLogger(__name__)
@@ -149,7 +150,8 @@ def build_report(settings: ReportSettings, frame: pd.DataFrame | None = None) ->
     results = {spec.id: build_table(spec, frame, values, settings.study, settings.ui_base)
                for spec in schema.TABLES}
     t6 = results[schema.TABLE6.id]
-    results[schema.TABLE6.id] = dataclasses.replace(t6, notes=exploration_notes(t6))
+    results[schema.TABLE6.id] = dataclasses.replace(
+        t6, notes=t6.notes + exploration_notes(t6) + exploration_rule_notes(t6, frame))
     settings.reports_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=settings.reports_dir, prefix=f".{settings.study}.") as tmp:
         work = Path(tmp)

@@ -2,8 +2,9 @@
 
 All formats show the same cells: ours beside the paper's, the run (linked to the MLflow UI), its
 dataset, scale and ``weights`` tag. ``—`` = no usable run (the report lists the command that makes
-it); ``n/a`` = the paper's value is not available to us; ``†`` = computed with seeded random backbones
-(``weights=random``), hence not comparable with the paper (uncalibrated).
+it); ``n/a`` = the paper's value is not available to us; ``not reported`` = the paper prints "–" in
+that cell; ``‡`` = a footnote on the paper's value, printed under the table; ``†`` = computed with
+seeded random backbones (``weights=random``), hence not comparable with the paper (uncalibrated).
 """
 
 from __future__ import annotations
@@ -92,13 +93,13 @@ def ours_text(cell: Cell, col: Column) -> str:
 def paper_text(cell: Cell, col: Column) -> str:
     """The paper's value with at least the digits it was published with (2335.56 stays 2335.56)."""
     if cell.paper is None:
-        return PAPER_NA
+        return (cell.paper_note or PAPER_NA) + cell.paper_mark
     text = number(cell.paper, col.fmt)
     published = repr(cell.paper)
     decimals = len(published.split(".")[1]) if "." in published and "e" not in published else 0
     if float(text.replace(",", "")) != cell.paper and decimals:
         text = f"{cell.paper:,.{decimals}f}" if "," in text else f"{cell.paper:.{decimals}f}"
-    return text
+    return text + cell.paper_mark
 
 
 def scale_text(run) -> str:
@@ -251,7 +252,9 @@ def to_html(report: Report) -> str:
             (f"<p>Generated {e(report.generated)} from <code>{e(report.tracking_uri)}</code>. "
              f"Paper: {e(report.paper_source)}.</p>"),
             ("<p>Legend: <b>—</b> no usable run (see <i>Missing runs</i>); <b>n/a</b> paper value not "
-             f"available to us; <span class='badge'>{DAGGER}</span> uncalibrated (random backbones).</p>")]
+             "available to us; <b>not reported</b> the paper prints “–” there; <b>‡</b> footnote on the "
+             f"paper's value (under the table); <span class='badge'>{DAGGER}</span> uncalibrated (random "
+             "backbones).</p>")]
     for t in report.tables:
         body.append(f"<h2 id='{e(t.spec.id)}'>{e(t.spec.title)}</h2>")
         body.append(f"<div class='scroll'>{html_table(t)}</div>")
@@ -284,7 +287,8 @@ def to_html(report: Report) -> str:
 # ---- LaTeX ------------------------------------------------------------------------------------------
 LATEX_SPECIAL = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_",
                  "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}",
-                 "ρ": r"$\rho$", "↑": r"$\uparrow$", "↓": r"$\downarrow$", "—": "---", "†": r"$^\dagger$"}
+                 "ρ": r"$\rho$", "↑": r"$\uparrow$", "↓": r"$\downarrow$", "—": "---", "†": r"$^\dagger$",
+                 "‡": r"$^\ddagger$", "–": "--"}
 
 
 def tex(text: object) -> str:
@@ -327,6 +331,8 @@ def latex_table(t: TableResult) -> str:
     lines += ["\\bottomrule", "\\end{tabular}"]
     if any(c.uncalibrated for r in t.rows for c in r.cells.values()):
         lines.append(f"\\par\\smallskip{{\\footnotesize {tex(UNCALIBRATED_NOTE.replace('`', ''))}}}")
+    for note in t.notes:
+        lines.append(f"\\par\\smallskip{{\\footnotesize {tex(note)}}}")
     lines.append("\\end{table}")
     return "\n".join(lines) + "\n"
 

@@ -17,6 +17,7 @@ from sensemap_bench.report.paper import PaperValues
 from sensemap_bench.report.query import Skip, missing_metrics, select_run
 
 DEFAULT_UI_BASE = "http://127.0.0.1:5000"
+PAPER_NOT_REPORTED = "not reported"
 
 
 def run_url(ui_base: str, experiment_id: str, run_id: str) -> str:
@@ -53,6 +54,8 @@ class Cell:
     paper: float | None
     uncalibrated: bool = False
     note: str = ""  # why ``ours`` is empty although the row has a run (e.g. the optional key is absent)
+    paper_note: str = ""  # why ``paper`` is empty: "not reported" (the paper prints "–")
+    paper_mark: str = ""  # the mark of a footnote on the paper's value (e.g. a conflict between tables)
 
 
 @dataclass(frozen=True)
@@ -129,6 +132,7 @@ def build_table(
 ) -> TableResult:
     """One table of the study: the latest FINISHED complete run per row, paper values beside."""
     rows, skipped = [], []
+    marks = paper.marks() if spec.has_paper else {}
     for row in spec.rows:
         sel = select_run(frame, spec, row)
         skipped.extend(sel.skipped)
@@ -136,16 +140,19 @@ def build_table(
         cells = {}
         for col in spec.columns:
             paper_value = paper.value(spec.id, row.id, col.id) if spec.has_paper else None
+            paper_note = PAPER_NOT_REPORTED if spec.has_paper and paper.not_reported(spec.id, row.id, col.id) else ""
             ours, note = None, ""
             if sel.run is not None:
                 if missing_metrics(sel.run, [col.metric]):
                     note = f"no metric {col.metric} in the run"
                 else:
                     ours = float(sel.run[f"metrics.{col.metric}"]) * col.scale
-            cells[col.id] = Cell(ours, paper_value, bool(ref and ref.uncalibrated and col.backbone), note)
+            cells[col.id] = Cell(ours, paper_value, bool(ref and ref.uncalibrated and col.backbone), note,
+                                 paper_note, marks.get((spec.id, row.id, col.id), ""))
         command = None if ref is not None else row.command.format(study=study)
         rows.append(RowResult(row, ref, cells, command))
-    return TableResult(spec, tuple(rows), tuple(skipped))
+    notes = paper.table_footnotes(spec.id) if spec.has_paper else ()
+    return TableResult(spec, tuple(rows), tuple(skipped), notes)
 
 
 STATS_COLUMNS = ("split", "frame", "table", "row", "statistic", "ours", "paper")
@@ -222,4 +229,46 @@ def exploration_notes(t: TableResult, base: str = "frontier") -> tuple[str, ...]
             continue
         out.append(f"{r.row.label} vs {ref.row.label}: exploration time {pct(ours)} (paper {pct(theirs)}); "
                    f"coverage {num(cov.ours)} vs {num(ref_cov.ours)} (paper {num(cov.paper)} vs {num(ref_cov.paper)}).")
+    return tuple(out)
+
+
+#: printed under Table 6: which map is M in each equation and which region each sum runs over
+#: (sensemap_bench/explore/metrics.py; paper Eq. 11-12, source lines 413-421)
+METRIC_RULE = ("ρ (Eq. 11): M = the observation map (what the LiDAR saw) for every explorer, summed over the "
+               "explorable region (ground-truth free cells connected to the start); predictions never count, "
+               "as ρ is exploration coverage and the frontier explorer has no prediction. RA (Eq. 12): a "
+               "precision, M = the explorer's final map (SenseMap: binarised M_PROB; frontier: its observed "
+               "free cells, for which the paper reports none), summed over the whole map; ra_recall (final "
+               "free over the explorable region) is logged beside it.")
+
+
+def _run_field(frame: pd.DataFrame | None, run_id: str, column: str) -> object:
+    if frame is None or frame.empty or column not in frame:
+        return None
+    match = frame[frame["run_id"] == run_id]
+    if match.empty or pd.isna(match.iloc[0][column]):
+        return None
+    return match.iloc[0][column]
+
+
+def exploration_rule_notes(t: TableResult, frame: pd.DataFrame | None) -> tuple[str, ...]:
+    """Under Table 6: the Eq. 11/12 rule, M per explorer (run tags), episodes that hit a limit."""
+    maps, limits = [], []
+    for r in t.rows:
+        if r.run is None:
+            continue
+        rho = _run_field(frame, r.run.run_id, "tags.rho_map")
+        ra = _run_field(frame, r.run.run_id, "tags.ra_map")
+        if rho is not None or ra is not None:
+            maps.append(f"{r.row.label}: ρ on {rho or '?'}, RA on {ra or '?'}")
+        hit = _run_field(frame, r.run.run_id, "metrics.episodes_hit_limit")
+        n = _run_field(frame, r.run.run_id, "metrics." + schema.M_EPISODES)
+        if hit is not None:
+            of = f" of {float(n):.0f}" if n is not None else ""
+            limits.append(f"{r.row.label} {float(hit):.0f}{of}")
+    out = [METRIC_RULE]
+    if maps:
+        out.append("M per explorer: " + "; ".join(maps) + ".")
+    out.append("Episodes that hit a limit (task.episode.max_time_s or max_steps) instead of finishing: "
+               + (", ".join(limits) if limits else "not logged by these runs") + ".")
     return tuple(out)

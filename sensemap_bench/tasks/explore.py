@@ -129,6 +129,14 @@ def build_explorer(explorer_cfg: DictConfig | dict, ws: WorldSettings, predictor
     return instantiate(cfg, _convert_="all")
 
 
+def metric_maps(explorer_cfg: dict) -> dict[str, str]:
+    """Tags naming the map M of ρ (Eq. 11) and of RA (Eq. 12) for this explorer (explore/metrics.py)."""
+    from hydra.utils import get_class
+
+    cls = get_class(explorer_cfg["_target_"])
+    return {"rho_map": cls.rho_map, "ra_map": cls.ra_map}
+
+
 def resolve_predictor_source(explorer_cfg: DictConfig, tracking_uri: str) -> dict:
     """run_id/checkpoint given, or else the latest finished training run of ``model_name`` at this scale,
     preferring runs tagged ``purpose=explorer`` (trained for exploration, e.g. by ``make demo``)."""
@@ -212,6 +220,17 @@ def run_episodes(jobs: list[tuple], explorer_cfg: dict, ws: WorldSettings, setti
 
 # --------------------------------------------------------------------------- the task
 
+#: stop reasons of an episode cut short by a cap (episode.run_episode) rather than ended by exploring
+LIMIT_REASONS = ("time_limit", "step_limit")
+
+
+def limit_counts(results: list[EpisodeResult]) -> dict[str, float]:
+    """How many episodes a cap ended (any, and per cap): printed beside Table 6."""
+    out = {f"episodes_{r}": float(sum(e.stop_reason == r for e in results)) for r in LIMIT_REASONS}
+    out["episodes_hit_limit"] = float(sum(e.stop_reason in LIMIT_REASONS for e in results))
+    return out
+
+
 
 def run(cfg: DictConfig, tracked) -> dict[str, float]:
     from sensemap_bench.config import project_root
@@ -232,7 +251,7 @@ def run(cfg: DictConfig, tracked) -> dict[str, float]:
     if cfg.explorer.get("predictor") is not None:
         pred_src = resolve_predictor_source(cfg.explorer, uri)
     explorer_cfg = OmegaConf.to_container(cfg.explorer, resolve=True)
-    tracked.set_tags({"explorer": name, "maps": len(worlds), "starts": int(t.starts),
+    tracked.set_tags({"explorer": name, "maps": len(worlds), "starts": int(t.starts), **metric_maps(explorer_cfg),
                       **({f"predictor_{k}": v for k, v in pred_src.items()} if pred_src else {})})
     t0 = time.perf_counter()
     results = run_episodes(jobs, explorer_cfg, ws, settings, pred_src, uri, int(t.workers),
@@ -244,6 +263,7 @@ def run(cfg: DictConfig, tracked) -> dict[str, float]:
     summary["episodes"] = float(len(rows))
     summary["episodes_per_min"] = 60.0 * len(rows) / max(wall, 1e-9)
     summary["stopped_no_frontier_share"] = float(np.mean([r.stop_reason.startswith("no_") for r in results]))
+    summary.update(limit_counts(results))
     # one grid point past the limit: the last step of a time-limited episode overshoots it a little
     grid_s = time_grid(settings.max_time_s + settings.curve_dt_s, settings.curve_dt_s)
     curves = np.stack([coverage_on_grid(r.curve_time_s, r.curve_coverage, grid_s) for r in results])
@@ -269,7 +289,7 @@ def run(cfg: DictConfig, tracked) -> dict[str, float]:
             if r.maps is not None:
                 save_final_maps(tmp / "maps" / f"{i:03d}_{r.map_id}.png", r.maps, r.trajectory)
         tracked.log_artifacts(tmp, "explore")
-    log.info("explorer=%s episodes=%d time=%.1f±%.1f s coverage=%.3f RA=%.3f (%.1f episodes/min)", name, len(rows),
-             summary["exploration_time_s_mean"], summary["exploration_time_s_std"], summary["coverage_mean"],
-             summary["ra_mean"], summary["episodes_per_min"])
+    log.info("explorer=%s episodes=%d time=%.1f±%.1f s coverage=%.3f RA=%.3f hit a limit %d (%.1f episodes/min)",
+             name, len(rows), summary["exploration_time_s_mean"], summary["exploration_time_s_std"],
+             summary["coverage_mean"], summary["ra_mean"], summary["episodes_hit_limit"], summary["episodes_per_min"])
     return summary

@@ -77,7 +77,11 @@ def test_markdown_shows_cells_links_missing_and_skips(built, store):
     assert f"[{run[:8]}]({UI}/#/experiments/{store.experiment_id}/runs/{run})" in md
     line = next(ln for ln in md.splitlines() if ln.startswith("| UNet + MSE |"))
     assert line.count("—") == 3 + 4  # three metrics, then run/dataset/scale/weights
-    assert "| UNet + hybrid | 0.610 | n/a | 0.410† | n/a | 151.50† | n/a |" in md
+    # every published value beside ours; the UNet hybrid conflict (Tables 4/5) marked and footnoted
+    assert "| UNet + hybrid | 0.610 | 0.720 | 0.410† | 0.740‡ | 151.50† | 281.99‡ |" in md
+    assert md.count("‡ The paper contradicts itself on UNet with the hybrid loss") == 2  # under Tables 4, 5
+    assert "| UNet | 43.57 | 0.720 | 0.69" not in md or "0.690‡" in md
+    assert "n/a" not in "\n".join(ln for ln in md.splitlines() if ln.startswith("| SenseMapLarge"))
     assert "random (uncalibrated)" in md and render.UNCALIBRATED_NOTE in md
     assert "| SenseMapNet | 14.36 | 14.36 | 0.720 | 0.780 | 0.330 | 0.680 | 99.75 | 239.79 |" in md
     assert ("- `python -m sensemap_bench task=train experiment=demo model=unet loss=mse` "
@@ -116,7 +120,8 @@ def test_latex_booktabs_rows_are_balanced(built):
         assert all(line.count(" & ") == per * len(t.spec.columns) + 4 for line in body)
         assert tex.count("{") == tex.count("}")
     full = (out / "report.tex").read_text()
-    assert "UNet + MSE & --- & n/a" in full and "lama\\_fourier" not in full  # labels, not ids
+    assert "UNet + MSE & --- & 0.360" in full and "lama\\_fourier" not in full  # labels, not ids
+    assert "0.740$^\\ddagger$" in full
     assert "0.410$^\\dagger$" in full
     assert f"\\href{{{UI}/\\#/experiments/" in full
 
@@ -161,6 +166,8 @@ def test_number_formats():
     assert render.paper_text(cell(2335.56), col) == "2335.56"  # published digits are kept
     assert render.paper_text(cell(0.91), schema.Column("c", "C", "m", ".3f")) == "0.910"
     assert render.paper_text(cell(None), col) == "n/a"
+    assert render.paper_text(render.Cell(1.0, None, paper_note="not reported"), col) == "not reported"
+    assert render.paper_text(render.Cell(1.0, 0.74, paper_mark="‡"), schema.Column("c", "C", "m", ".3f")) == "0.740‡"
     assert render.paper_text(cell(2609427612.08), schema.Column("v", "V", "m", "auto")) == "2,609,427,612.08"
     assert [render.number(v, "auto") for v in (107041.81, 47.93, 0.41)] == ["107,042", "47.93", "0.410"]
 
