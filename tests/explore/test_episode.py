@@ -28,7 +28,9 @@ def test_single_room_explored_and_stops():
     assert steps == list(range(res.steps + 1))  # the hook sees every scan, the initial one included
     assert res.sim_time_s > 0 and res.path_length_m > 0
     assert np.all(np.diff(res.curve_time_s) > 0) and np.all(np.diff(res.curve_coverage) >= 0)
-    assert res.ra == pytest.approx(res.coverage)  # the classic explorer reconstructs what it saw
+    # the classic explorer's final map is what it saw: every cell it calls free is free (RA, Eq. 12),
+    # and it recovers as much of the free space as it covered (ra_recall = ρ)
+    assert res.ra == 1.0 and res.ra_recall == pytest.approx(res.coverage)
 
 
 def test_perfect_predictor_beats_frontier_with_full_ra(office_world):
@@ -38,7 +40,7 @@ def test_perfect_predictor_beats_frontier_with_full_ra(office_world):
     sm = SenseMapExplorer(GroundTruthPredictor(office_world.grid), crop_px=128)
     res = run_episode(office_world, sm, Lidar(beams=360, range_px=60), start, settings)
     assert base.coverage >= 0.99
-    assert res.ra == 1.0 and res.ra_precision == 1.0
+    assert res.ra == 1.0 and res.ra_recall == 1.0
     assert res.sim_time_s < 0.8 * base.sim_time_s
     assert res.predictions == res.steps + 1
 

@@ -37,6 +37,9 @@ def test_explore_task_logs_rows_curves_pngs_and_oracle_beats_frontier(tmp_path, 
     for key in ("exploration_time_s_mean", "coverage_mean", "ra_mean", "time_with_compute_s_mean", "episodes"):
         assert key in run_f.data.metrics
     assert run_f.data.metrics["episodes"] == 2
+    # every episode finished by exploring (counted per explorer, printed beside Table 6)
+    assert run_f.data.metrics["episodes_hit_limit"] == 0 and "episodes_time_limit" in run_f.data.metrics
+    assert run_f.data.tags["rho_map"] == "observation" and run_f.data.tags["ra_map"].startswith("observation")
     local = client.download_artifacts(run_f.info.run_id, "explore", str(tmp_path / "dl"))
     with open(f"{local}/episodes.csv") as fh:
         rows = list(csv.DictReader(fh))
@@ -51,6 +54,7 @@ def test_explore_task_logs_rows_curves_pngs_and_oracle_beats_frontier(tmp_path, 
 
     oracle, _, run_s = run(tmp_path, monkeypatch, "explorer=sensemap", "explorer.predictor.oracle=true")
     assert run_s.data.tags["explorer"] == "sensemap"
+    assert run_s.data.tags["rho_map"] == "observation" and run_s.data.tags["ra_map"].startswith("reconstruction")
     # the same maps and starts; the perfect predictor explores sooner and reconstructs the free space
     assert oracle["exploration_time_s_mean"] < base["exploration_time_s_mean"]
     assert oracle["ra_mean"] >= 0.99 and oracle["predictions_mean"] > 0
