@@ -1,7 +1,9 @@
 # @package _global_
-# Dataset (issue 4): the paper's real KTH + HouseExpo plans (procedural when ../shared/data is absent).
+# Dataset (issue 4; issue 13): the real KTH floors only. Sec. 3 (source line 135): SenseMapDataset was
+# simulated on the KTH dataset, in a simulator adapted from HouseExpo; `dataset=kth_houseexpo` stays a
+# choice. Procedural plans when ../shared/data is absent (the dataset id then names the fallback).
 defaults:
-  - override /dataset: kth_houseexpo
+  - override /dataset: kth
   # Training (issue 6): 300 epochs, bf16 autocast on one GPU, lr 1e-3 then 1e-4 after epoch 150.
   - override /trainer: gpu
 # The paper's settings (640×640 crops, 23,049 samples, 300 epochs): for a GPU.
@@ -17,4 +19,9 @@ world:
   lidar:
     range_px: 180
 dataset:
+  # paper line 254: 23,049 samples
   samples: 23049
+  # KTH has 162 distinct floors: 30 starts x 5 crops (the _common episode sampling, which sets the
+  # coverage) give up to 24,300 crops, enough for 23,049; each start's crops do not depend on how
+  # many starts there are, so a build with fewer starts is a subset of this one
+  starts_per_map: 30

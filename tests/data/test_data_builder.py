@@ -188,3 +188,34 @@ def test_interleaved_sources_each_keep_the_split_ratio(tmp_path):
 
     worlds = test_worlds(cfg, WorldSettings.from_cfg(cfg), 4)
     assert sorted(w.map_id.split("-")[0] for w in worlds) == ["apartment", "apartment", "office", "office"]
+
+
+def test_paper_preset_composes_a_kth_only_dataset(tmp_path):
+    """Sec. 3 (source line 135): SenseMapDataset was simulated on the KTH floors only."""
+    cfg = tiny_cfg(tmp_path, "experiment=paper", base=[])
+    assert cfg.dataset.name == "kth" and cfg.dataset.source._target_.endswith("KTHSource")
+    assert int(cfg.dataset.samples) == 23049  # paper line 254
+    # enough crops from KTH's 162 floors for the paper's sample count
+    assert 162 * int(cfg.dataset.starts_per_map) * int(cfg.dataset.samples_per_episode) >= 23049
+    assert identity.dataset_id(tiny_cfg(tmp_path, "experiment=paper", f"paths.shared_data={tmp_path}",
+                                        base=[])).startswith("procedural-")  # no plans here: the fallback
+
+
+@pytest.mark.realdata
+def test_paper_preset_explores_kth_test_maps():
+    """Table 6's maps come from KTH's test split under experiment=paper."""
+    from sensemap_bench.tasks.explore import WorldSettings, test_worlds
+
+    shared = Path(__file__).resolve().parents[3] / "shared" / "data"
+    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
+        cfg = compose("config", overrides=["task=explore", "experiment=paper", f"paths.shared_data={shared}",
+                                           "task.maps=2"])
+    worlds = test_worlds(cfg, WorldSettings.from_cfg(cfg), int(cfg.task.maps))
+    assert len(worlds) == 2 and {w.source for w in worlds} == {"kth"}
+    from sensemap_bench.data.builder import split_of
+    from sensemap_bench.data.simulate import iter_jobs
+
+    from itertools import islice
+
+    test_ids = [j.map_id for j in islice((j for j in iter_jobs(cfg) if split_of(j.source_index, 0.75) == "test"), 2)]
+    assert [w.map_id for w in worlds] == test_ids

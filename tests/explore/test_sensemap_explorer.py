@@ -50,6 +50,56 @@ def test_fusion_eq6_and_seen_cells_kept():
     assert free[15, 15] and obst[15, 16] and obst[12, 12] and unc[0, 0]
 
 
+def test_without_observed_override_m_prob_is_eq6_alone():
+    """Alg. 2 as written: the cells the LiDAR saw keep the fused value, not the observation."""
+    pred = Constant(0.8)
+    ex = SenseMapExplorer(pred, crop_px=10, alpha=0.25, observed_override=False)
+    ex.reset((30, 30), 0.05, 1.0)
+    obs = np.full((30, 30), 0.5, np.float32)
+    obs[15, 15] = 0.0
+    obs[15, 16] = 1.0
+    pose = Pose(15.5, 15.5)
+    inside = 0.25 * 0.8 + 0.75 * 0.5
+    ex.observe(obs, pose, 0)
+    assert ex.prob[15, 15] == pytest.approx(inside) and ex.prob[15, 16] == pytest.approx(inside)
+    ex.observe(obs, pose, 1)
+    assert ex.prob[15, 15] == pytest.approx(0.25 * 0.8 + 0.75 * inside)
+    # a "free" prediction needs six fusions from 0.5 before a cell falls below tau = 0.1
+    ex = SenseMapExplorer(Constant(0.0), crop_px=10, observed_override=False)
+    ex.reset((30, 30), 0.05, 1.0)
+    for step in range(6):
+        assert not ex.class_maps()[0][15, 15]
+        ex.observe(obs, pose, step)
+    assert ex.class_maps()[0][15, 15]
+
+
+def two_frontiers_map() -> tuple[np.ndarray, Pose]:
+    """Robot at (row 30, col 20). Frontier A behind a wall: 12 px in a straight line, ~60 px to drive
+    (through a door at the bottom). Frontier B in the open: ~25 px either way."""
+    obs = np.zeros((60, 60), np.float32)
+    obs[:3, :] = obs[-3:, :] = obs[:, :3] = obs[:, -3:] = 1.0
+    obs[3:45, 26:28] = 1.0  # the wall; door rows 45..56
+    obs[28:33, 30:35] = 0.5  # A: unknown pocket right of the wall
+    obs[3:7, 8:13] = 0.5  # B: unknown pocket at the top left
+    return obs, Pose(20.5, 30.5)
+
+
+@pytest.mark.parametrize("distance,side", [("path", "B"), ("centroid", "A")])
+def test_cluster_distance_path_or_centroid(distance, side):
+    from baselines.frontier import FrontierExplorer
+
+    obs, pose = two_frontiers_map()
+    ex = FrontierExplorer(distance=distance)
+    ex.reset(obs.shape, 0.05, 1.0)
+    ex.observe(obs, pose, 0)
+    out = ex.plan(pose)
+    r, c = out.target.cell
+    assert (c > 27) if side == "A" else (r < 10 and c < 20), out.target.cell
+    assert out.target.path.found and tuple(out.target.path.cells[-1]) == out.target.cell
+    with pytest.raises(ValueError, match="explorer.distance"):
+        FrontierExplorer(distance="euclid")
+
+
 def test_predict_every_skips_predictions():
     pred = Constant(0.2)
     ex = SenseMapExplorer(pred, crop_px=8, predict_every=3)
