@@ -18,7 +18,8 @@ uncertain). Frontiers lie between free and uncertain; clusters are 8-connected; 
 Eq. 7, ``w_prob·|0.5 − M_PROB| + w_dis·C.dis``, with |0.5 − M| averaged over the uncertain cells
 bordering the cluster and C.dis in metres (weights per metre, i.e. scaled by the map resolution):
 ``distance="path"`` the path length to the waypoint (ours), ``"centroid"`` the straight-line
-distance to the cluster's centroid (the paper, source line 233); the waypoint is the cheapest cluster's reachable cell nearest its centroid. The
+distance to the cluster's centroid (the paper, source line 233); the waypoint is the cheapest
+cluster's reachable cell nearest its centroid. The
 final reconstructed map is ``M_PROB < binarize_at`` (0.5: a cell never predicted, still exactly 0.5,
 is not claimed free).
 

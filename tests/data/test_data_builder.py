@@ -204,6 +204,10 @@ def test_paper_preset_composes_a_kth_only_dataset(tmp_path):
 @pytest.mark.realdata
 def test_paper_preset_explores_kth_test_maps():
     """Table 6's maps come from KTH's test split under experiment=paper."""
+    from itertools import islice
+
+    from sensemap_bench.data.builder import split_of
+    from sensemap_bench.data.simulate import iter_jobs
     from sensemap_bench.tasks.explore import WorldSettings, test_worlds
 
     shared = Path(__file__).resolve().parents[3] / "shared" / "data"
@@ -212,10 +216,6 @@ def test_paper_preset_explores_kth_test_maps():
                                            "task.maps=2"])
     worlds = test_worlds(cfg, WorldSettings.from_cfg(cfg), int(cfg.task.maps))
     assert len(worlds) == 2 and {w.source for w in worlds} == {"kth"}
-    from sensemap_bench.data.builder import split_of
-    from sensemap_bench.data.simulate import iter_jobs
-
-    from itertools import islice
-
-    test_ids = [j.map_id for j in islice((j for j in iter_jobs(cfg) if split_of(j.source_index, 0.75) == "test"), 2)]
+    tests = (j.map_id for j in iter_jobs(cfg) if split_of(j.source_index, 0.75) == "test")
+    test_ids = list(islice(tests, 2))
     assert [w.map_id for w in worlds] == test_ids

@@ -90,8 +90,17 @@ def test_markdown_shows_cells_links_missing_and_skips(built, store):
     for key in ("failed", "partial", "running"):
         assert store.ids[key] in md
     assert "![Fig. 7: coverage ρ vs time](figures/fig7_coverage.png)" in md
+    # under Table 6: the Eq. 11/12 rule, M per explorer, and the episodes that hit a limit
+    assert tables_rule_line(md).startswith("- ρ (Eq. 11): M = the observation map")
+    assert "SenseMap: ρ on observation, RA on reconstruction" in md
+    assert ("Episodes that hit a limit (task.episode.max_time_s or max_steps) instead of finishing: "
+            "Frontier-base 1 of 2, SenseMap 0 of 2, SenseMapLarge 0 of 2.") in md
     lama = store.ids["lama_fourier/lama"][:8]
     assert f"- no metric {schema.M_LATENCY} in the run: LaMa-Fourier ({lama})" in md  # said, not hidden
+
+
+def tables_rule_line(md: str) -> str:
+    return next(ln for ln in md.split("## Table 6")[1].splitlines() if ln.startswith("- ρ (Eq. 11)"))
 
 
 def test_html_is_self_contained(built):
