@@ -14,10 +14,15 @@ nu: 0.5
 w_prob: 10.0
 w_dis: 1.0
 # C.dis of Eq. 7: "path" = path length to the cluster's waypoint (ours), "centroid" = straight-line
-# distance from the robot to the cluster centroid (the paper, source line 233)
+# distance from the robot to the cluster centroid (the paper, source line 233). Measured side by side
+# (issue 13; demo maps, 3 test maps x 2 starts, oracle predictor, same starts): path 597.4 s, rho 0.941;
+# centroid 695.0 s, rho 0.935 (RA 1.000 both). Path is the default: a centroid behind a wall looks
+# near but is far to drive.
 distance: path
 # true: after every fusion and scan, reset the cells the LiDAR saw to what it saw (ours, not in Alg. 2);
-# false: M_PROB is Eq. 6 alone (Alg. 2 as written)
+# false: M_PROB is Eq. 6 alone (Alg. 2 as written). Measured as above: with false no cell falls below
+# tau = 0.1 before ~6 fusions, so all 6 episodes stop at t = 0 (no frontier; rho 0.066 from the first
+# scan) against 597.4 s / rho 0.941 with true. True is the default.
 observed_override: true
 # predict after every predict_every-th scan
 predict_every: 1
