@@ -252,8 +252,9 @@ def _run_field(frame: pd.DataFrame | None, run_id: str, column: str) -> object:
 
 
 def exploration_rule_notes(t: TableResult, frame: pd.DataFrame | None) -> tuple[str, ...]:
-    """Under Table 6: the Eq. 11/12 rule, M per explorer (run tags), episodes that hit a limit."""
-    maps, limits = [], []
+    """Under Table 6: the Eq. 11/12 rule, M per explorer and its options (run tags), episodes that hit a
+    limit."""
+    maps, limits, options = [], [], []
     for r in t.rows:
         if r.run is None:
             continue
@@ -261,6 +262,9 @@ def exploration_rule_notes(t: TableResult, frame: pd.DataFrame | None) -> tuple[
         ra = _run_field(frame, r.run.run_id, "tags.ra_map")
         if rho is not None or ra is not None:
             maps.append(f"{r.row.label}: ρ on {rho or '?'}, RA on {ra or '?'}")
+        opts = {k: _run_field(frame, r.run.run_id, f"tags.explorer_{k}") for k in ("observed_override", "distance")}
+        if any(v is not None for v in opts.values()):
+            options.append(f"{r.row.label}: " + ", ".join(f"{k}={v}" for k, v in opts.items() if v is not None))
         hit = _run_field(frame, r.run.run_id, "metrics.episodes_hit_limit")
         n = _run_field(frame, r.run.run_id, "metrics." + schema.M_EPISODES)
         if hit is not None:
@@ -269,6 +273,10 @@ def exploration_rule_notes(t: TableResult, frame: pd.DataFrame | None) -> tuple[
     out = [METRIC_RULE]
     if maps:
         out.append("M per explorer: " + "; ".join(maps) + ".")
+    if options:
+        out.append("Explorer options (observed_override: seen cells reset to the LiDAR's reading, not in "
+                   "Alg. 2; distance: Eq. 7's C.dis, path length or the paper's centroid distance): "
+                   + "; ".join(options) + ".")
     out.append("Episodes that hit a limit (task.episode.max_time_s or max_steps) instead of finishing: "
                + (", ".join(limits) if limits else "not logged by these runs") + ".")
     return tuple(out)

@@ -129,12 +129,18 @@ def build_explorer(explorer_cfg: DictConfig | dict, ws: WorldSettings, predictor
     return instantiate(cfg, _convert_="all")
 
 
-def metric_maps(explorer_cfg: dict) -> dict[str, str]:
-    """Tags naming the map M of ρ (Eq. 11) and of RA (Eq. 12) for this explorer (explore/metrics.py)."""
+#: explorer options that depart from the paper (issue 13), tagged so the report says which was used
+OPTION_TAGS = ("observed_override", "distance")
+
+
+def explorer_tags(explorer_cfg: dict) -> dict[str, str]:
+    """Tags naming the map M of ρ (Eq. 11) and of RA (Eq. 12) for this explorer (explore/metrics.py),
+    and its ``OPTION_TAGS`` where it has them."""
     from hydra.utils import get_class
 
     cls = get_class(explorer_cfg["_target_"])
-    return {"rho_map": cls.rho_map, "ra_map": cls.ra_map}
+    options = {f"explorer_{k}": str(explorer_cfg[k]) for k in OPTION_TAGS if k in explorer_cfg}
+    return {"rho_map": cls.rho_map, "ra_map": cls.ra_map, **options}
 
 
 def resolve_predictor_source(explorer_cfg: DictConfig, tracking_uri: str) -> dict:
@@ -251,7 +257,7 @@ def run(cfg: DictConfig, tracked) -> dict[str, float]:
     if cfg.explorer.get("predictor") is not None:
         pred_src = resolve_predictor_source(cfg.explorer, uri)
     explorer_cfg = OmegaConf.to_container(cfg.explorer, resolve=True)
-    tracked.set_tags({"explorer": name, "maps": len(worlds), "starts": int(t.starts), **metric_maps(explorer_cfg),
+    tracked.set_tags({"explorer": name, "maps": len(worlds), "starts": int(t.starts), **explorer_tags(explorer_cfg),
                       **({f"predictor_{k}": v for k, v in pred_src.items()} if pred_src else {})})
     t0 = time.perf_counter()
     results = run_episodes(jobs, explorer_cfg, ws, settings, pred_src, uri, int(t.workers),

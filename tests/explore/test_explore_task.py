@@ -55,6 +55,7 @@ def test_explore_task_logs_rows_curves_pngs_and_oracle_beats_frontier(tmp_path, 
     oracle, _, run_s = run(tmp_path, monkeypatch, "explorer=sensemap", "explorer.predictor.oracle=true")
     assert run_s.data.tags["explorer"] == "sensemap"
     assert run_s.data.tags["rho_map"] == "observation" and run_s.data.tags["ra_map"].startswith("reconstruction")
+    assert run_s.data.tags["explorer_observed_override"] == "True" and run_s.data.tags["explorer_distance"] == "path"
     # the same maps and starts; the perfect predictor explores sooner and reconstructs the free space
     assert oracle["exploration_time_s_mean"] < base["exploration_time_s_mean"]
     assert oracle["ra_mean"] >= 0.99 and oracle["predictions_mean"] > 0

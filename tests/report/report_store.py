@@ -195,6 +195,8 @@ def build_store(root: Path) -> Store:
             schema.TAG_PREDICTOR_RUN: store.ids["sensemapnet/mix" if explorer == "sensemap" else "sensemapnet_large/mix"]}
         metrics["episodes_hit_limit"] = float(explorer == "frontier")  # printed beside Table 6
         extra.update(rho_map="observation", ra_map="observation" if explorer == "frontier" else "reconstruction")
+        if explorer != "frontier":
+            extra.update(explorer_observed_override="True", explorer_distance="path")
         rid = make_run(client, exp_id, T0 + k * 1000, base("explore", explorer=explorer, **extra), metrics,
                        "FINISHED")
         client.log_artifacts(rid, str(folder / "explore"), "explore")

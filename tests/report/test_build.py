@@ -93,6 +93,7 @@ def test_markdown_shows_cells_links_missing_and_skips(built, store):
     # under Table 6: the Eq. 11/12 rule, M per explorer, and the episodes that hit a limit
     assert tables_rule_line(md).startswith("- ρ (Eq. 11): M = the observation map")
     assert "SenseMap: ρ on observation, RA on reconstruction" in md
+    assert "SenseMap: observed_override=True, distance=path; SenseMapLarge: observed_override=True" in md
     assert ("Episodes that hit a limit (task.episode.max_time_s or max_steps) instead of finishing: "
             "Frontier-base 1 of 2, SenseMap 0 of 2, SenseMapLarge 0 of 2.") in md
     lama = store.ids["lama_fourier/lama"][:8]
