@@ -12,7 +12,7 @@ PG_PORT ?= 5433
 SERVER_OPTS ?=
 export MLFLOW_DISABLE_TELEMETRY := true
 
-.PHONY: install test test-fast demo report ui server bench clean
+.PHONY: install deps test test-fast demo report ui server bench clean
 
 install: $(STAMP)
 
@@ -22,13 +22,21 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
-## The whole test suite, slow and real-data tests included (what CI runs).
-test: $(STAMP)
-	$(PY) -m pytest -q
+## System packages the tests and `make ui`/`make server` need (chromium, chromium-driver, postgresql):
+## installed with apt-get when root on Debian, else the exact command is printed and make stops.
+deps:
+	@$(PYTHON) sensemap_bench/sysdeps.py install
+
+## Tests run in parallel over the cores (pytest-xdist); the slowest are listed at the end.
+PYTEST_OPTS ?= -n auto --dist worksteal --durations=15
+
+## The whole test suite, slow and real-data tests included (what CI runs: .ci/run).
+test: deps $(STAMP)
+	$(PY) -m pytest -q $(PYTEST_OPTS)
 
 ## Fast unit tests only.
 test-fast: $(STAMP)
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -m "not slow" $(PYTEST_OPTS)
 
 ## The whole study at demo scale on the embedded store: dataset, training, exploration, report.
 demo: $(STAMP)
@@ -45,6 +53,7 @@ ui: $(STAMP)
 ## $(SERVER_DIR)/pgpass), artifacts proxied to $(SERVER_DIR)/artifacts. Ctrl-C stops both.
 ## Jobs use it with: python -m sensemap_bench tracking=server (SENSEMAP_TRACKING_SERVER=http://host:port).
 server: $(STAMP)
+	@$(PYTHON) sensemap_bench/sysdeps.py install postgresql
 	$(PY) -m sensemap_bench.tracking.server --root $(SERVER_DIR) --host $(HOST) --port $(PORT) --pg-port $(PG_PORT) $(SERVER_OPTS)
 
 bench: $(STAMP)

@@ -8,6 +8,7 @@ from omegaconf import DictConfig
 
 from sensemap_bench.data import layout
 from sensemap_bench.data.builder import BuildReport, build_dataset
+from sensemap_bench.tracking.inputs import log_dataset
 from sensemap_bench.tracking.run import TrackedRun
 
 log = logging.getLogger(__name__)
@@ -18,6 +19,7 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> BuildReport:
     if cfg.task.get("validate", True):
         layout.validate_dataset(report.path)
     tracked.set_tags({"dataset_id": report.dataset_id, "dataset_path": str(report.path)})
+    log_dataset(tracked, report.path, "build")
     tracked.log_metrics({
         "samples": report.samples, "samples_train": report.train, "samples_test": report.test,
         "maps_train": report.maps.get("train", 0), "maps_test": report.maps.get("test", 0),

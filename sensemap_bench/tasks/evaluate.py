@@ -21,6 +21,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from sensemap_bench.tracking.inputs import log_dataset
 from sensemap_bench.tracking.run import TrackedRun
 from sensemap_bench.tracking.store import with_retry
 from sensemap_bench.train import checkpoints as ck
@@ -91,6 +92,7 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, float]:
         model = build_model(scfg.model)
         model.load_state_dict(model_state(ckpt), strict=True)
         datamodule = build_datamodule(scfg)
+        log_dataset(tracked, datamodule.root, "evaluation")
         pretrained = pretrained_flag(cfg)
         base = eval_settings(cfg)
         settings = EvalSettings(**{**base.__dict__, "pretrained": pretrained, "seed": int(scfg.seed)})
@@ -103,7 +105,7 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, float]:
         source_run_id=run_id,
         source_checkpoint=which,
         weights=weights_tag(pretrained),
-        **{"mlflow.runName": f"evaluate-{source.data.tags.get('mlflow.runName', run_id)}"},
+        **{"mlflow.runName": f"evaluate {source.data.tags.get('mlflow.runName', run_id)}"},
     )
     tracked.set_tags(tags)
     log_results(tracked, results)

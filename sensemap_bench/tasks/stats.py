@@ -14,6 +14,7 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from sensemap_bench.data import ensure_dataset, stats
+from sensemap_bench.tracking.inputs import log_dataset
 from sensemap_bench.tracking.run import TrackedRun
 
 log = logging.getLogger(__name__)
@@ -42,6 +43,7 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> stats.StatsResult:
     if n_sheet:
         files["sheet"] = stats.contact_sheet(root, out / "dataset_contact_sheet.png", n=n_sheet)
     tracked.set_tags({"dataset_id": root.name, "dataset_path": str(root)})
+    log_dataset(tracked, root, "statistics")
     tracked.log_metrics(stats.headline(result))
     for path in files.values():
         tracked.log_artifact(path, "stats")

@@ -21,6 +21,7 @@ import lightning as L
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from sensemap_bench.tracking.inputs import log_dataset
 from sensemap_bench.tracking.run import TAG_PREFIX, TrackedRun, run_key
 from sensemap_bench.train import checkpoints as ck
 from sensemap_bench.train.callbacks import MlflowTracking, count_parameters
@@ -225,6 +226,7 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, Any]:
 
     datamodule = build_datamodule(cfg)
     check_split_sizes(datamodule, cfg)
+    log_dataset(tracked, datamodule.root, "training")
     module, tags = build_module(cfg, protocol)
     tags["checkpoint_dir"] = str(ckpt_dir)
     if resume is not None:

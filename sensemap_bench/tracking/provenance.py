@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import getpass
 import os
 import subprocess
+import sys
 from importlib import metadata
 from pathlib import Path
 
@@ -81,3 +83,28 @@ def hydra_choices() -> dict[str, str]:
     except Exception:  # noqa: BLE001 - compose API without Hydra runtime
         return {}
     return {}
+
+
+def entry_point() -> str:
+    """How this process was started, as a user would type it (``python -m sensemap_bench``, a script)."""
+    argv0 = Path(sys.argv[0]) if sys.argv and sys.argv[0] else None
+    if argv0 is None or argv0.name in ("-c", ""):
+        return "python"
+    if argv0.name == "__main__.py":
+        return f"python -m {argv0.parent.name}"
+    return argv0.name
+
+
+def mlflow_source_tags(commit: str) -> dict[str, str]:
+    """MLflow's own source tags (the runs table's Source column, the run page's git commit).
+
+    ``MlflowClient.create_run`` sets none of them (the fluent API would, from ``sys.argv``).
+    """
+    tags = {"mlflow.source.type": "LOCAL", "mlflow.source.name": entry_point()}
+    if commit and commit != "unknown":
+        tags["mlflow.source.git.commit"] = commit
+    try:
+        tags["mlflow.user"] = getpass.getuser()
+    except (KeyError, OSError):
+        pass
+    return tags

@@ -180,10 +180,15 @@ def run_key(cfg: DictConfig) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def run_name(task: str, choices: Mapping[str, str], job_num: int | None) -> str:
-    parts = [task] + [choices[g] for g in NAME_GROUPS if g in choices and relevant(task, g)]
-    name = "-".join(parts)
-    return f"{name}#{job_num}" if job_num is not None else name
+def run_name(task: str, choices: Mapping[str, str], job_num: int | None, scale: str = "custom") -> str:
+    """What the run is, as the runs table shows it: ``train unet+mix demo``, ``explore sensemap demo #2``
+    (task, its choices, the scale unless custom, the job number in a sweep)."""
+    parts = [task, "+".join(choices[g] for g in NAME_GROUPS if g in choices and relevant(task, g))]
+    if scale and scale != "custom":
+        parts.append(scale)
+    if job_num is not None:
+        parts.append(f"#{job_num}")
+    return " ".join(p for p in parts if p)
 
 
 def relevant(task: str, group: str) -> bool:
@@ -193,7 +198,7 @@ def relevant(task: str, group: str) -> bool:
         return group == "dataset"
     if task in ("report", "world_stats"):
         return False
-    return group in ("model", "loss", "dataset")
+    return group in ("model", "loss")  # the dataset is the run's dataset input (Dataset column)
 
 
 def hydra_runtime() -> tuple[list[str], int | None, Path | None, str | None]:
@@ -254,7 +259,7 @@ def tracked_run(cfg: DictConfig, task: str | None = None, resume: bool = False) 
         with_retry(client.update_run)(run_id, status="RUNNING")
         log.info("resuming MLflow run %s", run_id)
     else:
-        tags = {"mlflow.runName": run_name(task, choices, job_num)}
+        tags = {"mlflow.runName": run_name(task, choices, job_num, str(cfg.get("scale", "custom")))}
         if parent:
             tags["mlflow.parentRunId"] = parent
         run_id = with_retry(client.create_run)(
@@ -307,6 +312,7 @@ def log_provenance(
     overrides: list[str],
 ) -> None:
     """Tags (task, choices, git, version, sweep), the flattened config as params, config YAML artifacts."""
+    git = provenance.git_state(provenance.code_root() or project_root())
     # the user's own tags (``+tags.<key>=<value>``) first: the harness's own ones always win
     tags = {
         **{str(k): str(v) for k, v in (cfg.get("tags") or {}).items()},
@@ -316,8 +322,9 @@ def log_provenance(
             for g in ("model", "loss", "dataset", "explorer", "experiment")
             if g in choices
         },
-        **provenance.git_state(provenance.code_root() or project_root()),
+        **git,
         "package_version": provenance.package_version(),
+        **provenance.mlflow_source_tags(git["git_commit"]),
         "scale": str(cfg.get("scale", "custom")),
         f"{TAG_PREFIX}run_key": key,
     }

@@ -51,9 +51,11 @@ def pg_bin(name: str) -> str:
         return candidates[-1]
     if found:
         return found
+    from sensemap_bench import sysdeps
+
     raise ServerError(
-        f"PostgreSQL binary {name!r} not found on PATH or in /usr/lib/postgresql/*/bin "
-        "(install Debian's 'postgresql' package)"
+        f"PostgreSQL binary {name!r} not found on PATH or in /usr/lib/postgresql/*/bin; "
+        f"{sysdeps.instruction(['postgresql'])}"
     )
 
 

@@ -110,8 +110,15 @@ def with_retry(fn: Callable[..., T], attempts: int = 12, base_delay: float = 0.0
     return wrapper
 
 
+#: MLflow 3's UI opens an experiment of this kind on its runs table (untagged ones on the GenAI
+#: "send your first trace" page, with the runs under "Model training").
+EXPERIMENT_KIND_TAG = "mlflow.experimentKind"
+EXPERIMENT_KIND = "custom_model_development"
+
+
 def ensure_experiment(client, name: str, artifact_root: str | None, uri: str) -> str:
-    """The id of experiment ``name``, created (with a local artifact root for sqlite) if absent."""
+    """The id of experiment ``name``, created (with a local artifact root for sqlite) if absent, and
+    tagged as model development."""
     try:
         exp = with_retry(client.get_experiment_by_name)(name)
     except Exception as exc:  # noqa: BLE001 - turn connection noise into one line
@@ -119,13 +126,17 @@ def ensure_experiment(client, name: str, artifact_root: str | None, uri: str) ->
             f"MLflow tracking URI {redact(uri)!r} cannot be used: {first_line(exc)}"
         ) from None
     if exp is not None:
+        if exp.tags.get(EXPERIMENT_KIND_TAG) != EXPERIMENT_KIND:  # a store made before the tag existed
+            with_retry(client.set_experiment_tag)(exp.experiment_id, EXPERIMENT_KIND_TAG, EXPERIMENT_KIND)
         return exp.experiment_id
     location = None
     if artifact_root and uri.startswith("sqlite:"):
         Path(artifact_root).mkdir(parents=True, exist_ok=True)
         location = Path(artifact_root).resolve().as_uri()
     try:
-        return with_retry(client.create_experiment)(name, artifact_location=location)
+        return with_retry(client.create_experiment)(
+            name, artifact_location=location, tags={EXPERIMENT_KIND_TAG: EXPERIMENT_KIND}
+        )
     except Exception as exc:  # noqa: BLE001 - a concurrent job may have created it first
         exp = with_retry(client.get_experiment_by_name)(name)
         if exp is None:

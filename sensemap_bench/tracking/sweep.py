@@ -16,6 +16,8 @@ import uuid
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
+from sensemap_bench.config import project_root
+from sensemap_bench.tracking import provenance
 from sensemap_bench.tracking.run import (
     PARENT_ENV,
     SWEEP_ENV,
@@ -63,12 +65,15 @@ class SweepParentRun(Callback):
         experiment_id = ensure_experiment(self.client, experiment, artifact_root, uri)
         sweep_id = uuid.uuid4().hex[:12]
         task = config.task.name
+        scale = str(config.get("scale", "custom"))
+        commit = provenance.git_state(provenance.code_root() or project_root())["git_commit"]
         tags = {
-            "mlflow.runName": f"sweep-{task}-{sweep_id}",
+            "mlflow.runName": " ".join(["sweep", task, *([scale] if scale != "custom" else []), sweep_id]),
             "task": task,
             "sweep_id": sweep_id,
             "sensemap.role": "sweep",
             "sweep_overrides": " ".join(config.hydra.overrides.task),
+            **provenance.mlflow_source_tags(commit),
         }
         run = with_retry(self.client.create_run)(experiment_id, tags=tags, run_name=tags["mlflow.runName"])
         self.parent_id = run.info.run_id

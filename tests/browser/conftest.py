@@ -3,6 +3,7 @@ from pathlib import Path
 
 import pytest
 
+from sensemap_bench import sysdeps
 from sensemap_bench.tracking.testing import isolated_store, migrated_sqlite
 
 
@@ -18,23 +19,20 @@ def store(tmp_path, store_template):
     return isolated_store(tmp_path, template=store_template)
 
 
-CHROMIUM = "/usr/bin/chromium"
-CHROMEDRIVER = "/usr/bin/chromedriver"
-
-
 @pytest.fixture(scope="module")
 def chrome(tmp_path_factory):
-    """Debian's headless chromium through Debian's chromedriver (installed by .ci/run), fresh profile."""
+    """Debian's headless chromium through Debian's chromedriver (``make deps``), fresh profile.
+
+    Missing packages fail the test with ``make deps``'s one-line instruction (never a skip).
+    """
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
-    for path, package in ((CHROMIUM, "chromium"), (CHROMEDRIVER, "chromium-driver")):
-        if not Path(path).is_file():
-            pytest.fail(
-                f"{path} not found: install Debian's {package!r} package (.ci/run does)", pytrace=False
-            )
+    missing = sysdeps.problem("chromium", "chromium-driver")
+    if missing:
+        pytest.fail(missing, pytrace=False)
     options = webdriver.ChromeOptions()
-    options.binary_location = CHROMIUM
+    options.binary_location = sysdeps.binary("chromium")
     for flag in (
         "--headless=new",
         "--no-sandbox",
@@ -48,7 +46,7 @@ def chrome(tmp_path_factory):
         "--window-size=1600,1000",
     ):
         options.add_argument(flag)
-    driver = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=options)
+    driver = webdriver.Chrome(service=Service(executable_path=sysdeps.binary("chromium-driver")), options=options)
     driver.set_page_load_timeout(60)
     try:
         yield driver

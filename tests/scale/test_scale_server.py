@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
-from sensemap_bench.tracking.server import MlflowServer, Postgres, free_port, pg_bin
+from sensemap_bench import sysdeps
+from sensemap_bench.tracking.server import MlflowServer, Postgres, free_port
 from sensemap_bench.tracking.testing import TEST_SEARCHPATH, isolated_store, run_app, search
 
 
@@ -20,7 +21,9 @@ def server():
     Not under pytest's tmp dir: that is private to the test user, and under root PostgreSQL runs as
     the ``postgres`` user, who must reach its data directory.
     """
-    pg_bin("initdb")  # a clear failure (not a skip) when Debian's postgresql package is missing
+    missing = sysdeps.problem("postgresql")
+    if missing:  # make deps's one-line instruction, never a skip
+        pytest.fail(missing, pytrace=False)
     root = Path(tempfile.mkdtemp(prefix="sensemap-pg-"))
     root.chmod(0o755)
     pg = Postgres(root, free_port())

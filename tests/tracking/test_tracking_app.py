@@ -46,12 +46,12 @@ def test_multirun_makes_parent_and_one_child_per_job(store):
     parents = runs[runs["tags.sensemap.role"] == "sweep"]
     assert len(parents) == 1 and len(runs) == 3, runs[["run_id", "status", "tags.mlflow.runName"]]
     parent = parents.iloc[0]
-    assert parent.status == "FINISHED" and parent["tags.mlflow.runName"].startswith("sweep-world_stats-")
+    assert parent.status == "FINISHED" and parent["tags.mlflow.runName"].startswith("sweep world_stats ")
     kids = children_of(runs, parent.run_id)
     assert list(kids["params.seed"]) == ["3", "4"]
     assert set(kids.status) == {"FINISHED"}
     # named from the task and the job number (seeded runs would repeat MLflow's random names)
-    assert list(kids["tags.mlflow.runName"]) == ["world_stats#0", "world_stats#1"]
+    assert list(kids["tags.mlflow.runName"]) == ["world_stats #0", "world_stats #1"]
     assert set(kids["tags.sweep_id"]) == {parent["tags.sweep_id"]}
     assert set(kids["tags.task"]) == {"world_stats"}
     assert kids["tags.git_commit"].str.fullmatch(r"[0-9a-f]{40}").all(), kids["tags.git_commit"]
@@ -118,7 +118,7 @@ def test_interrupted_run_ends_killed(store, tmp_path, signum):
     assert rc != 0, app.output()[-2000:]
 
     runs = search(store.uri)
-    statuses = dict(zip(runs["tags.mlflow.runName"].str.split("-").str[0], runs.status))
+    statuses = dict(zip(runs["tags.mlflow.runName"].str.split(" ").str[0], runs.status))
     # job 0 was interrupted inside its run, job 1 never started; the sweep parent is closed too
     assert statuses.pop("sbtest_wait") == "KILLED", statuses
     assert len(statuses) == 1 and next(iter(statuses.values())) == "KILLED", statuses

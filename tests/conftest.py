@@ -1,0 +1,39 @@
+"""Suite-wide rules, so that every test (and every test added later) runs safely under pytest-xdist.
+
+``make test`` runs the suite over the cores (``-n auto``): each worker is a separate process and tests
+run in any order, several at once. A test is xdist-safe when it
+- writes only under ``tmp_path`` / ``tmp_path_factory`` (per worker; never into the checkout, ``~`` or
+  a fixed ``/tmp`` name) and points the app there (``SENSEMAP_ROOT``, ``tracking.uri``, ``paths.*``);
+- takes ports from ``sensemap_bench.tracking.server.free_port()`` (the kernel's free port), never a
+  fixed number;
+- builds what is expensive once per worker in a ``scope="session"`` fixture (e.g. ``store_template``);
+- needs a system package through ``sensemap_bench.sysdeps.problem(...)`` + ``pytest.fail`` (``make
+  deps``'s instruction), never a skip.
+This file also gives each worker its share of the cores (threads of torch, BLAS and numba).
+"""
+
+from __future__ import annotations
+
+import os
+
+
+def _worker_threads() -> int | None:
+    """Cores per xdist worker (None outside xdist): N workers on C cores get C // N threads each."""
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "0") or 0)
+    if not os.environ.get("PYTEST_XDIST_WORKER") or workers < 1:
+        return None
+    return max(1, (os.cpu_count() or 1) // workers)
+
+
+THREADS = _worker_threads()
+if THREADS is not None:
+    # before torch/numba are imported; inherited by the app subprocesses the tests start
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        os.environ.setdefault(var, str(THREADS))
+
+
+def pytest_configure(config):
+    if THREADS is not None:
+        import torch
+
+        torch.set_num_threads(THREADS)
