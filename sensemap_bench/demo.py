@@ -11,6 +11,7 @@ import shlex
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 PRESET = ["experiment=demo"]
 
@@ -58,7 +59,25 @@ def main(argv: list[str] | None = None) -> int:
         for title, seconds in timings:
             print(f"{seconds:8.1f} s  {title}")
         print(f"{time.perf_counter() - total:8.1f} s  total")
+        print_results()
     return 0
+
+
+def print_results(study: str = "demo") -> None:
+    """Where the results are: the report files, the store, and the command that opens the MLflow UI."""
+    from sensemap_bench.config import project_root
+
+    root = project_root()
+    reports = root / "reports" / study
+    store = root / "mlflow.db"
+    print(f"\n== results\nreport:  {reports / 'report.html'}")
+    for path in sorted(reports.glob("report.*")) + sorted(reports.glob("*.png")):
+        if path.name != "report.html":
+            print(f"         {path}")
+    print(f"MLflow store: {store} (artifacts in {root / 'mlartifacts'})")
+    print(f"MLflow UI:    make ui   (= {Path(sys.executable).parent / 'mlflow'} ui --backend-store-uri "
+          f"sqlite:///{store} --default-artifact-root {root / 'mlartifacts'} --port 5000), "
+          "then open http://127.0.0.1:5000")
 
 
 if __name__ == "__main__":

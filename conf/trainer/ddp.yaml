@@ -3,13 +3,13 @@
 # Everything else (epochs, optimiser, checkpoints) as the single-GPU trainer. The effective batch is
 # batch_size x devices x num_nodes.
 #   one node, 4 GPUs:  python -m sensemap_bench trainer=ddp trainer.devices=4
-#   SLURM, 2 nodes x 4 GPUs: -m hydra/launcher=submitit_slurm hydra.launcher.nodes=2
+#   SLURM, 2 nodes x 4 GPUs: -m hydra/launcher=slurm hydra.launcher.nodes=2
 #       hydra.launcher.gpus_per_node=4 hydra.launcher.tasks_per_node=4 trainer=ddp trainer.devices=4
 #       trainer.num_nodes=2   (SLURM starts one task per GPU; Lightning reads SLURM's environment)
 #   CPU check (tests): trainer=ddp trainer.accelerator=cpu trainer.precision=32-true
 #       trainer.sync_batchnorm=false   (SyncBatchNorm is GPU-only)
 # Lightning re-launches the command once per extra local device; for a local multirun (-m) that would
-# re-run the sweep, so sweeps with DDP go through submitit_slurm (or strategy=ddp_spawn).
+# re-run the sweep, so sweeps with DDP go through hydra/launcher=slurm (or strategy=ddp_spawn).
 # Only rank 0 logs to MLflow (sensemap_bench.tracking: other ranks get a no-op run handle).
 defaults:
   - gpu

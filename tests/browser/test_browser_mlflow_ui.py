@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 import urllib.request
 
 import pytest
@@ -14,9 +15,26 @@ from selenium.webdriver.support.ui import WebDriverWait
 
 from sensemap_bench.tracking.run import tracked_run
 from sensemap_bench.tracking.server import free_port
-from sensemap_bench.tracking.testing import start_ui
+from sensemap_bench.tracking.testing import REPO, TEST_SEARCHPATH, run_app, start_ui
+
+sys.path.insert(0, str(REPO / "tests" / "train"))  # the training tests' tiny dataset
+from train_helpers import make_tiny_dataset
 
 SSIM = {0: 0.61, 1: 0.62, 2: 0.63}
+SWEEP = ("train unet+mse demo #0", "train unet+mix demo #1")
+
+
+def sweep_through_the_app(store) -> None:
+    """A real two-job sweep of the app named like a demo training sweep (task name ``train``, model,
+    loss, scale); the job is the cheap test task, which logs the dataset folder as its input."""
+    dataset = make_tiny_dataset(store.root / "rooms-tiny", n_train=2, n_test=1)
+    out = run_app(
+        ["-m", "task=sbtest_metrics", "task.name=train", f"+task.dataset={dataset}", "model=unet",
+         "loss=mse,mix", "scale=demo", "tracking.experiment=sensemap-bench", TEST_SEARCHPATH],
+        store.env,
+        store.root,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
 
 
 def finished_runs(store) -> dict[int, str]:
@@ -73,10 +91,16 @@ def rest(base: str, path: str, body: dict | None = None) -> dict:
         return json.load(resp)
 
 
+def click(driver, element) -> None:
+    driver.execute_script("arguments[0].scrollIntoView({block: 'center'})", element)
+    element.click()
+
+
 @pytest.mark.slow
-@pytest.mark.timeout(300)
+@pytest.mark.timeout(420)
 def test_make_ui_serves_runs_and_metrics_to_a_browser(store, chrome, screenshot_dir):
     """``make ui`` itself (free loopback port) over a store with finished runs: page, REST API, browser."""
+    sweep_through_the_app(store)
     ids = finished_runs(store)
     with start_ui(store, free_port(), store.root / "ui.log") as base:
         with urllib.request.urlopen(f"{base}/", timeout=30) as resp:
@@ -88,12 +112,34 @@ def test_make_ui_serves_runs_and_metrics_to_a_browser(store, chrome, screenshot_
         ]
         experiment_id = experiment["experiment_id"]
         found = rest(base, "runs/search", {"experiment_ids": [experiment_id]})["runs"]
-        assert {r["info"]["run_id"] for r in found} == set(ids.values())
-        chrome.get(f"{base}/#/experiments/{experiment_id}/runs")
-        text = wait_text(chrome, lambda t: all(f"uitest-{s}" in t for s in SSIM), "the three runs")
-        assert "sensemap-bench" in text and "3 matching runs" in text
+        assert set(ids.values()) <= {r["info"]["run_id"] for r in found} and len(found) == 3 + 3
+
+        # as a user opens it: the home page, "Model training" (MLflow 3's UI starts in GenAI mode),
+        # the experiment's name; a model-development experiment opens on its runs table
+        chrome.get(f"{base}/")
+        wait_text(chrome, lambda t: "Model training" in t and "sensemap-bench" in t, "the home page")
+        click(chrome, chrome.find_element(By.XPATH, "//*[normalize-space(text())='Model training']"))
+        click(chrome, chrome.find_element(By.LINK_TEXT, "sensemap-bench"))
+        text = wait_text(chrome, lambda t: "6 matching runs" in t and "sweep train demo" in t, "the runs table")
+        assert "/runs" in chrome.current_url and "Send your first trace" not in text
+        headers = {h.text for h in chrome.find_elements(By.CSS_SELECTOR, "[role=columnheader]")}
+        assert {"Run Name", "Created", "Dataset", "Duration", "Source"} <= headers, headers
+        assert all(f"uitest-{s}" in text for s in SSIM)
+        # the sweep's parent row expands to its children: named by what they are, with their dataset
+        # (Dataset column) and where they came from (Source column)
+        parent = chrome.find_element(By.XPATH, "//*[@role='row'][.//*[contains(text(), 'sweep train demo')]]")
+        click(chrome, parent.find_element(By.CSS_SELECTOR, "button[data-component-id*='runnamecellrenderer']"))
+        text = wait_text(chrome, lambda t: all(n in t for n in SWEEP), "the sweep's children")
+        for name in SWEEP:
+            pinned = chrome.find_element(By.XPATH, f"//*[@role='row'][.//*[normalize-space(text())='{name}']]")
+            # the grid draws a row as a pinned part (name) and a scrolling part (the other columns)
+            parts = chrome.find_elements(By.CSS_SELECTOR, f"[role=row][row-id='{pinned.get_attribute('row-id')}']")
+            row = " ".join(p.text for p in parts)
+            assert "rooms-tiny" in row and "python -m sensemap_bench" in row, row
         save(chrome, screenshot_dir / "mlflow_runs.png")
 
+        chrome.get(f"{base}/#/experiments/{experiment_id}/runs")
+        wait_text(chrome, lambda t: "6 matching runs" in t, "the runs table again")
         # the UI filters on the logged metric: ssim > 0.615 keeps exactly the two better runs
         box = chrome.find_element(By.CSS_SELECTOR, "input[placeholder*='metrics.']")
         box.send_keys("metrics.ssim > 0.615", Keys.ENTER)

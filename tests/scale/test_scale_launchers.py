@@ -1,4 +1,4 @@
-"""Launchers as Hydra configs: joblib and submitit_local run for real; submitit_slurm renders sbatch."""
+"""Launchers as Hydra configs: local_parallel (joblib) and local_submitit run for real; slurm renders sbatch."""
 
 from __future__ import annotations
 
@@ -24,13 +24,19 @@ def plugin_schemas():
     return {"joblib": JobLibLauncherConf, "submitit_local": LocalQueueConf, "submitit_slurm": SlurmQueueConf}
 
 
-@pytest.mark.parametrize("name", ["joblib", "submitit_local", "submitit_slurm"])
-def test_launcher_config_spells_out_the_plugin_schema(name):
-    """Our file shadows the plugin's option of the same name, so it must carry every field and the target."""
+OURS = {"local_parallel": "joblib", "local_submitit": "submitit_local", "slurm": "submitit_slurm"}
+
+
+@pytest.mark.parametrize("name", list(OURS))
+def test_launcher_config_extends_and_spells_out_the_plugin_schema(name):
+    """Our file extends the plugin's option by name (never shares it: Hydra's deprecated implicit schema
+    match) and carries every field and the target."""
     ours = yaml.safe_load((LAUNCHERS / f"{name}.yaml").read_text())
-    schema = plugin_schemas()[name]
+    schema = plugin_schemas()[OURS[name]]
+    assert ours.pop("defaults") == [OURS[name]]
     assert set(ours) == {f.name for f in dataclasses.fields(schema)}
     assert ours["_target_"] == schema._target_
+    assert not (LAUNCHERS / f"{OURS[name]}.yaml").exists()
 
 
 def composed_launcher(overrides, monkeypatch, env=None):
@@ -45,7 +51,7 @@ def composed_launcher(overrides, monkeypatch, env=None):
 def test_joblib_config_instantiates_the_plugin(monkeypatch):
     from hydra.utils import instantiate
 
-    params = composed_launcher(["hydra/launcher=joblib", "hydra.launcher.n_jobs=3"], monkeypatch)
+    params = composed_launcher(["hydra/launcher=local_parallel", "hydra.launcher.n_jobs=3"], monkeypatch)
     launcher = instantiate(params)  # (Hydra's plugin loader imports the class under its own module object)
     assert type(launcher).__qualname__ == "JoblibLauncher" and launcher.joblib["n_jobs"] == 3
 
@@ -57,7 +63,7 @@ def test_slurm_config_renders_the_sbatch_script(monkeypatch, tmp_path):
 
     params = composed_launcher(
         [
-            "hydra/launcher=submitit_slurm",
+            "hydra/launcher=slurm",
             "hydra.launcher.gpus_per_node=4",
             "hydra.launcher.tasks_per_node=4",
             "hydra.launcher.timeout_min=720",
@@ -102,7 +108,7 @@ def test_joblib_four_parallel_jobs_into_one_sqlite_lose_nothing(store):
     out = run_app(
         [
             "-m",
-            "hydra/launcher=joblib",
+            "hydra/launcher=local_parallel",
             "hydra.launcher.n_jobs=4",
             "task=sbtest_metrics",
             f"task.steps={steps}",
@@ -141,7 +147,7 @@ def test_submitit_local_runs_the_sweep_as_child_runs(store):
     out = run_app(
         [
             "-m",
-            "hydra/launcher=submitit_local",
+            "hydra/launcher=local_submitit",
             "hydra.launcher.timeout_min=5",
             "task=sbtest_metrics",
             "seed=0,1",

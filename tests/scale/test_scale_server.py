@@ -73,7 +73,7 @@ def test_multirun_through_mlflow_server_on_postgres(server, tmp_path):
             "-m",
             "tracking=server",
             f"tracking.uri={mlflow_server.uri}",
-            "hydra/launcher=joblib",
+            "hydra/launcher=local_parallel",
             "hydra.launcher.n_jobs=2",
             "task=sbtest_metrics",
             "task.steps=20",

@@ -20,7 +20,7 @@ def test_help_lists_config_groups(store):
 def test_hydra_help_lists_our_launchers(store):
     out = run_app(["--hydra-help"], store.env, store.root)
     line = next(l for l in out.stdout.splitlines() if l.startswith("hydra/launcher:"))
-    assert {"joblib", "submitit_local", "submitit_slurm", "basic"} <= set(
+    assert {"local_parallel", "local_submitit", "slurm", "basic"} <= set(
         line.split(":")[1].replace(",", " ").split()
     )
 

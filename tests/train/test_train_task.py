@@ -89,6 +89,9 @@ def test_sweep_of_two_models_and_two_losses_gives_four_finished_children(root, c
     assert set(children["status"]) == {"FINISHED"}
     combos = set(zip(children["tags.model"], children["tags.loss"]))
     assert combos == set(itertools.product(("unet", "sensemapnet"), ("mse", "mix")))
+    # named by what they are (the UI's Run Name column), the job number last
+    jobs = itertools.product(("unet", "sensemapnet"), ("mse", "mix"))  # Hydra's job order
+    assert set(children["tags.mlflow.runName"]) == {f"train {m}+{lo} #{i}" for i, (m, lo) in enumerate(jobs)}
     assert set(children["tags.weights"]) == {"random"}
     for metric in TEST_METRICS:
         assert children[f"metrics.{metric}"].notna().all(), metric
@@ -97,6 +100,8 @@ def test_sweep_of_two_models_and_two_losses_gives_four_finished_children(root, c
 
     client = MlflowClient(uri_of(root))
     for run_id in children["run_id"]:
+        (used,) = client.get_run(run_id).inputs.dataset_inputs  # the UI's Dataset column
+        assert used.dataset.name == "ds" and used.tags[0].value == "training"
         for metric in EPOCH_METRICS:
             steps = sorted(m.step for m in client.get_metric_history(run_id, metric))
             assert steps == [0, 1], (metric, steps)
