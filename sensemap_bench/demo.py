@@ -77,7 +77,7 @@ def print_results(study: str = "demo") -> None:
     print(f"MLflow store: {store} (artifacts in {root / 'mlartifacts'})")
     print(f"MLflow UI:    make ui   (= {Path(sys.executable).parent / 'mlflow'} ui --backend-store-uri "
           f"sqlite:///{store} --default-artifact-root {root / 'mlartifacts'} --port 5000), "
-          "then open http://127.0.0.1:5000")
+          "then open http://127.0.0.1:5000, choose Model training and the sensemap-bench experiment")
 
 
 if __name__ == "__main__":
