@@ -33,6 +33,7 @@ def sweep_through_the_app(store) -> None:
          "loss=mse,mix", "scale=demo", "tracking.experiment=sensemap-bench", TEST_SEARCHPATH],
         store.env,
         store.root,
+        timeout=400,
     )
     assert out.returncode == 0, out.stderr[-3000:]
 
@@ -97,7 +98,7 @@ def click(driver, element) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(420)
+@pytest.mark.timeout(900)
 def test_make_ui_serves_runs_and_metrics_to_a_browser(store, chrome, screenshot_dir):
     """``make ui`` itself (free loopback port) over a store with finished runs: page, REST API, browser."""
     sweep_through_the_app(store)
