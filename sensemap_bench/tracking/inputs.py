@@ -39,7 +39,9 @@ def dataset_entity(root: str | Path, context: str):
         digest=hashlib.sha256(data).hexdigest()[:12],
         source_type=source._get_source_type(),
         source=source.to_json(),
-        profile=json.dumps({"samples": sum(splits.values()), **{f"samples_{k}": v for k, v in sorted(splits.items())}}),
+        profile=json.dumps(
+            {"samples": sum(splits.values()), **{f"samples_{k}": v for k, v in sorted(splits.items())}}
+        ),
     )
     return DatasetInput(dataset, tags=[InputTag(MLFLOW_DATASET_CONTEXT, context)])
 

@@ -46,7 +46,8 @@ def chrome(tmp_path_factory):
         "--window-size=1600,1000",
     ):
         options.add_argument(flag)
-    driver = webdriver.Chrome(service=Service(executable_path=sysdeps.binary("chromium-driver")), options=options)
+    service = Service(executable_path=sysdeps.binary("chromium-driver"))
+    driver = webdriver.Chrome(service=service, options=options)
     driver.set_page_load_timeout(60)
     try:
         yield driver

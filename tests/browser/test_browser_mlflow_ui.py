@@ -121,7 +121,7 @@ def test_make_ui_serves_runs_and_metrics_to_a_browser(store, chrome, screenshot_
         wait_text(chrome, lambda t: "Model training" in t and "sensemap-bench" in t, "the home page")
         click(chrome, chrome.find_element(By.XPATH, "//*[normalize-space(text())='Model training']"))
         click(chrome, chrome.find_element(By.LINK_TEXT, "sensemap-bench"))
-        text = wait_text(chrome, lambda t: "6 matching runs" in t and "sweep train demo" in t, "the runs table")
+        text = wait_text(chrome, lambda t: "6 matching runs" in t and "sweep train demo" in t, "runs table")
         assert "/runs" in chrome.current_url and "Send your first trace" not in text
         headers = {h.text for h in chrome.find_elements(By.CSS_SELECTOR, "[role=columnheader]")}
         assert {"Run Name", "Created", "Dataset", "Duration", "Source"} <= headers, headers
@@ -129,12 +129,16 @@ def test_make_ui_serves_runs_and_metrics_to_a_browser(store, chrome, screenshot_
         # the sweep's parent row expands to its children: named by what they are, with their dataset
         # (Dataset column) and where they came from (Source column)
         parent = chrome.find_element(By.XPATH, "//*[@role='row'][.//*[contains(text(), 'sweep train demo')]]")
-        click(chrome, parent.find_element(By.CSS_SELECTOR, "button[data-component-id*='runnamecellrenderer']"))
+        expander = "button[data-component-id*='runnamecellrenderer']"
+        click(chrome, parent.find_element(By.CSS_SELECTOR, expander))
         text = wait_text(chrome, lambda t: all(n in t for n in SWEEP), "the sweep's children")
         for name in SWEEP:
-            pinned = chrome.find_element(By.XPATH, f"//*[@role='row'][.//*[normalize-space(text())='{name}']]")
+            pinned = chrome.find_element(
+                By.XPATH, f"//*[@role='row'][.//*[normalize-space(text())='{name}']]"
+            )
             # the grid draws a row as a pinned part (name) and a scrolling part (the other columns)
-            parts = chrome.find_elements(By.CSS_SELECTOR, f"[role=row][row-id='{pinned.get_attribute('row-id')}']")
+            row_id = pinned.get_attribute("row-id")
+            parts = chrome.find_elements(By.CSS_SELECTOR, f"[role=row][row-id='{row_id}']")
             row = " ".join(p.text for p in parts)
             assert "rooms-tiny" in row and "python -m sensemap_bench" in row, row
         save(chrome, screenshot_dir / "mlflow_runs.png")

@@ -1,4 +1,4 @@
-"""Launchers as Hydra configs: local_parallel (joblib) and local_submitit run for real; slurm renders sbatch."""
+"""Launchers as Hydra configs: local_parallel (joblib), local_submitit run for real; slurm renders sbatch."""
 
 from __future__ import annotations
 

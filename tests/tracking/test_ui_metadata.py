@@ -18,7 +18,8 @@ def test_run_names_say_task_choices_scale_and_job():
     choices = {"model": "unet", "loss": "mix", "dataset": "procedural", "explorer": "frontier"}
     assert run_name("train", choices, None, "demo") == "train unet+mix demo"
     assert run_name("train", choices, 3, "demo") == "train unet+mix demo #3"
-    assert run_name("explore", {**choices, "explorer": "sensemap"}, 0, "paper") == "explore sensemap+procedural paper #0"
+    explore = {**choices, "explorer": "sensemap"}
+    assert run_name("explore", explore, 0, "paper") == "explore sensemap+procedural paper #0"
     assert run_name("build_dataset", choices, None, "demo") == "build_dataset procedural demo"
     assert run_name("world_stats", choices, 1) == "world_stats #1"  # custom scale is left out
     assert run_name("report", {}, None, "demo") == "report demo"
