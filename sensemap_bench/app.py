@@ -13,6 +13,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig
 
 from sensemap_bench.config import conf_dir, register_resolvers
+from sensemap_bench.config_checks import check_config
 from sensemap_bench.tracking import tracked_run
 
 log = logging.getLogger("sensemap_bench")
@@ -23,6 +24,7 @@ def run_task(cfg: DictConfig):
     task_fn = instantiate(cfg.task.run)
     with tracked_run(cfg, task=cfg.task.name, resume=bool(cfg.task.get("resume", False))) as run:
         log.info("task=%s mlflow_run=%s", cfg.task.name, run.run_id)
+        check_config(cfg)  # inside the run: a bad value ends it FAILED with a one-line reason
         return task_fn(cfg, run)
 
 

@@ -37,3 +37,6 @@ loader:
   resize: null
   val_fraction: 0.1
   gt_threshold: 0.5
+  # true: decode and hash every file against the manifest before training (counts, names and sizes
+  # of both splits are checked on every load)
+  verify: false

@@ -10,3 +10,5 @@ workers: ${dataset.workers}
 contact_sheet: 8
 out_dir: ${paths.reports}/${scale}
 progress: true
+# true: decode and hash every file against the manifest first (the cheap checks run on every load)
+verify: false

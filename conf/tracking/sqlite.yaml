@@ -3,3 +3,5 @@
 uri: ${oc.env:MLFLOW_TRACKING_URI,sqlite:///mlflow.db}
 artifact_root: ${paths.root}/mlartifacts
 experiment: sensemap-bench
+# false: a sqlite path whose folder does not exist is an error (a typo), true: create the folder.
+create_dirs: false

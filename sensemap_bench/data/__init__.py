@@ -9,10 +9,10 @@ from __future__ import annotations
 from pathlib import Path
 
 
-def ensure_dataset(cfg, progress: bool = True) -> Path:
+def ensure_dataset(cfg, progress: bool = True, require_splits: bool = False) -> Path:
     from sensemap_bench.data.builder import ensure_dataset as _ensure
 
-    return _ensure(cfg, progress=progress)
+    return _ensure(cfg, progress=progress, require_splits=require_splits)
 
 
 __all__ = ["ensure_dataset"]

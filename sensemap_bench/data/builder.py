@@ -40,6 +40,7 @@ from omegaconf import DictConfig
 from sensemap_bench.data import layout
 from sensemap_bench.data.identity import build_spec, dataset_dir, dataset_id, resolve_fallback, spec_hash
 from sensemap_bench.data.simulate import MapJob, ShardSample, SimSettings, iter_jobs, simulate_map
+from sensemap_bench.workers import portable_errors
 
 log = logging.getLogger(__name__)
 
@@ -74,6 +75,35 @@ class BuildReport:
     @property
     def samples_per_s(self) -> float:
         return self.samples / self.seconds if self.seconds > 0 else float("nan")
+
+
+def split_fault(train: int, test: int, maps_train: int, maps_test: int, val_fraction: float = 0.1) -> str | None:
+    """Why a dataset with these counts cannot serve training and testing (None when it can).
+
+    Training carves its validation maps from the train split (``dataset.loader.val_fraction``), so it
+    needs two train maps; the test metrics need two test samples (as ``tasks.train.check_split_sizes``)."""
+    need_maps = 2 if val_fraction > 0 else 1
+    if maps_train >= need_maps and train > 0 and test >= 2:
+        return None
+    return (f"train {train} samples ({maps_train} maps), test {test} samples ({maps_test} maps): training "
+            f"needs >= {need_maps} train maps (validation is carved by map) and testing >= 2 test samples")
+
+
+def _split_error(ident: str, fault: str, cfg: DictConfig) -> ValueError:
+    d = cfg.dataset
+    return ValueError(f"dataset {ident} cannot serve training and testing: {fault}; raise dataset.samples "
+                      f"(now {d.get('samples')}) or take fewer crops per map (dataset.starts_per_map="
+                      f"{d.get('starts_per_map')}, dataset.samples_per_episode={d.get('samples_per_episode')})")
+
+
+def check_report_splits(report: BuildReport, cfg: DictConfig) -> None:
+    """``ValueError`` naming the counts when a built dataset cannot serve training and testing."""
+    if not report.maps:  # a foreign dataset: no map information, the loader checks it
+        return
+    fault = split_fault(report.train, report.test, report.maps.get("train", 0), report.maps.get("test", 0),
+                        float((cfg.dataset.get("loader") or {}).get("val_fraction", 0.1)))
+    if fault:
+        raise _split_error(report.dataset_id, fault, cfg)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -130,6 +160,7 @@ def read_shard(shards_dir: Path, job: MapJob, verify: bool = False
     return records, meta
 
 
+@portable_errors
 def _run_job(args: tuple[str, MapJob, SimSettings]) -> tuple[list[layout.SampleRecord], dict]:
     """Worker: simulate one map and write its shard; returns its records (sample order) and meta."""
     shards_dir, job, settings = Path(args[0]), args[1], args[2]
@@ -229,8 +260,12 @@ def config_text(cfg: DictConfig | dict, ident: str) -> str:
     return yaml.safe_dump({"dataset_id": ident, "hash": spec_hash(spec), **spec}, sort_keys=True)
 
 
-def build_dataset(cfg: DictConfig, progress: bool = True, workers: int | None = None) -> BuildReport:
-    """Build the dataset ``cfg`` describes (or find it built) and return where it is."""
+def build_dataset(cfg: DictConfig, progress: bool = True, workers: int | None = None,
+                  require_splits: bool = False) -> BuildReport:
+    """Build the dataset ``cfg`` describes (or find it built) and return where it is.
+
+    ``require_splits``: a selection that cannot serve training and testing (``split_fault``) is an
+    error before anything is assembled (its shards stay for a larger build to reuse)."""
     t0 = time.perf_counter()
     cfg = resolve_fallback(cfg)
     dest = dataset_dir(cfg)
@@ -275,6 +310,13 @@ def build_dataset(cfg: DictConfig, progress: bool = True, workers: int | None = 
             raise ValueError(f"dataset {ident}: the source gave no samples (no floor plans, or no start cells)")
         if len(selected) < target:
             log.warning("dataset %s: the source ran out of maps at %d of %d samples", ident, len(selected), target)
+        if require_splits:
+            n = {s: sum(r.split == s for r in selected) for s in layout.SPLITS}
+            m = {s: len(v) for s, v in layout.maps_by_split(selected).items()}
+            fault = split_fault(n["train"], n["test"], m["train"], m["test"],
+                                float((cfg.dataset.get("loader") or {}).get("val_fraction", 0.1)))
+            if fault:
+                raise _split_error(ident, fault, cfg)
         _assemble(partial, shards_dir, used, selected, dest, config_text(cfg, ident))
         shutil.rmtree(partial, ignore_errors=True)
     report = _existing_report(dest, ident, time.perf_counter() - t0, built=True, reused=reused)
@@ -318,12 +360,12 @@ def _existing_report(dest: Path, ident: str, seconds: float, built: bool = False
     return BuildReport(dest, ident, len(records), n["train"], n["test"], maps, seconds, built, reused)
 
 
-def ensure_dataset(cfg: DictConfig, progress: bool = True) -> Path:
+def ensure_dataset(cfg: DictConfig, progress: bool = True, require_splits: bool = False) -> Path:
     """The folder of the dataset ``cfg`` describes, building it first when it is missing.
 
     This is what the train task calls, so a fresh checkout trains without a separate build step.
     """
-    return build_dataset(cfg, progress=progress).path
+    return build_dataset(cfg, progress=progress, require_splits=require_splits).path
 
 
 def _bar(total: int, enabled: bool, desc: str):

@@ -162,7 +162,7 @@ class SenseMapDataModule(LightningDataModule):
     def setup(self, stage: str | None = None) -> None:
         if self.train_set is not None:
             return
-        index = layout.validate_dataset(self.root) if self.validate else layout.scan_layout(self.root)
+        index = layout.load_index(self.root, verify=self.validate)
         size = self._sample_size(index)
         train_names = index["train"]
         train, val = carve_validation(

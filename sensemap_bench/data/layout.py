@@ -47,6 +47,9 @@ class LayoutError(ValueError):
         self.fault = fault
         super().__init__(f"{path}: {fault}")
 
+    def __reduce__(self):  # rebuilt from (path, fault): a worker process's error reaches the parent intact
+        return type(self), (self.path, self.fault)
+
 
 # --------------------------------------------------------------------------------------------------
 # Array kernels (no I/O)
@@ -349,12 +352,7 @@ def validate_dataset(root: str | Path, check_hashes: bool = True) -> dict[str, l
     manifest = root / MANIFEST
     if manifest.is_file():
         records = read_manifest(manifest)
-        listed = {(r.split, r.name): r for r in records}
-        on_disk = {(s, n) for s, ns in index.items() for n in ns}
-        for key in sorted(on_disk - set(listed)):
-            raise LayoutError(obs_path(root, *key), f"not listed in {manifest}")
-        for split, name in sorted(set(listed) - on_disk):
-            raise LayoutError(obs_path(root, split, name), f"listed in {manifest} but missing on disk")
+        listed = _match_manifest(root, index, records)
         if check_hashes:
             for key, rec in listed.items():
                 if digests[key] != (rec.obs_sha256, rec.gt_sha256):
@@ -364,6 +362,44 @@ def validate_dataset(root: str | Path, check_hashes: bool = True) -> dict[str, l
         both = sorted(leaks["train"] & leaks["test"])
         if both:
             raise LayoutError(manifest, f"map(s) in both train and test: {both[:5]}")
+    return index
+
+
+def _match_manifest(root: Path, index: dict[str, list[str]], records: list[SampleRecord]
+                    ) -> dict[tuple[str, str], SampleRecord]:
+    """The manifest's rows by (split, name), checked to list exactly the samples on disk, both splits."""
+    manifest = root / MANIFEST
+    listed = {(r.split, r.name): r for r in records}
+    on_disk = {(s, n) for s, ns in index.items() for n in ns}
+    for split in SPLITS:
+        n_listed, n_disk = sum(k[0] == split for k in listed), len(index.get(split, []))
+        if n_listed != n_disk:
+            first = next(iter(sorted({k for k in on_disk ^ set(listed) if k[0] == split})), None)
+            where = f"; first difference: {obs_path(root, *first)}" if first else ""
+            raise LayoutError(manifest, f"{split}: lists {n_listed} samples, {n_disk} on disk{where}")
+    for key in sorted(on_disk - set(listed)):
+        raise LayoutError(obs_path(root, *key), f"not listed in {manifest}")
+    for split, name in sorted(set(listed) - on_disk):
+        raise LayoutError(obs_path(root, split, name), f"listed in {manifest} but missing on disk")
+    return listed
+
+
+def load_index(root: str | Path, verify: bool = False) -> dict[str, list[str]]:
+    """{split: names} of a dataset a task is about to read, checked cheaply for both splits on every
+    load: pairing, the manifest (when present) listing exactly the files on disk (counts and names),
+    and the first sample of each split the size of the first training one. ``verify``: every file
+    decoded and hashed against the manifest (``validate_dataset``)."""
+    root = Path(root)
+    if verify:
+        return validate_dataset(root, check_hashes=True)
+    index = scan_layout(root)
+    if (root / MANIFEST).is_file():
+        _match_manifest(root, index, read_manifest(root / MANIFEST))
+    size = None
+    for split in SPLITS:
+        if index[split]:
+            img = read_obs(obs_path(root, split, index[split][0]), size)
+            size = size or img.shape[:2]
     return index
 
 

@@ -206,7 +206,11 @@ def simulate_map(job: MapJob, settings: SimSettings) -> tuple[list[ShardSample],
                             "shape": list(world.grid.shape), "episodes": []}
     samples: list[ShardSample] = []
     if not world.start_mask.any():
-        log.warning("%s/%s: no valid start cell; map skipped", job.source, job.map_id)
+        # the file, when the plan has one: ROS maps are all ``map.yaml``, so the id alone is ambiguous
+        where = (job.plan.meta or {}).get("file") if job.plan is not None else None
+        log.warning("%s/%s%s: no valid start cell (grid %s, robot radius %.1f px); map skipped", job.source,
+                    job.map_id, f" ({where})" if where else "", "×".join(map(str, world.grid.shape)),
+                    settings.robot_radius_px)
         meta["skipped"] = "no start cell"
         return samples, meta
     episode = EpisodeSettings(**{**settings.episode, "max_steps": max(1, settings.max_steps)})

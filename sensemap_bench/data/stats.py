@@ -28,6 +28,7 @@ import yaml
 
 from sensemap_bench.config import PACKAGE_DIR
 from sensemap_bench.data import layout
+from sensemap_bench.workers import portable_errors
 
 COUNT_COLUMNS = ("obs_free", "obs_unknown", "obs_obstacle", "gt_free", "gt_obstacle")
 STATISTICS = ("mean", "max", "min", "std", "var")
@@ -93,6 +94,7 @@ def per_sample_values(counts: pd.DataFrame) -> pd.DataFrame:
 # --------------------------------------------------------------------------------------------------
 
 
+@portable_errors
 def _count_chunk(args: tuple[str, list[tuple[str, str]], tuple[int, ...]]) -> list[np.ndarray]:
     root, items, frames = args
     out = []
@@ -104,11 +106,12 @@ def _count_chunk(args: tuple[str, list[tuple[str, str]], tuple[int, ...]]) -> li
 
 
 def collect_counts(
-    root: str | Path, frames: Sequence[int] = (0,), workers: int = 2, progress: bool = True
+    root: str | Path, frames: Sequence[int] = (0,), workers: int = 2, progress: bool = True,
+    verify: bool = False,
 ) -> pd.DataFrame:
     """One row per (sample, frame): split, name, frame, the five counts and the crop area."""
     root = Path(root)
-    index = layout.scan_layout(root)
+    index = layout.load_index(root, verify=verify)
     items = [(s, n) for s in layout.SPLITS for n in index[s]]
     frames = tuple(int(f) for f in frames)
     chunk = max(1, min(256, math.ceil(len(items) / max(1, workers) / 8)))

@@ -127,7 +127,12 @@ def load_predictor(run_id: str | None = None, checkpoint: str | Path | None = No
     path = Path(checkpoint)
     if not path.is_file():
         raise FileNotFoundError(f"load_predictor: checkpoint {path} does not exist")
-    ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as exc:  # noqa: BLE001 - torch's unpickling errors do not name the file
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise ValueError(f"load_predictor: {path} is not a readable checkpoint (truncated or not a torch "
+                         f"file: {type(exc).__name__}: {first})") from None
     if not isinstance(ckpt, Mapping) or "state_dict" not in ckpt:
         raise ValueError(f"load_predictor: {path} is not a Lightning checkpoint (no 'state_dict')")
     hparams = ckpt.get("hyper_parameters") or {}

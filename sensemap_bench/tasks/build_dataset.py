@@ -7,14 +7,15 @@ import logging
 from omegaconf import DictConfig
 
 from sensemap_bench.data import layout
-from sensemap_bench.data.builder import BuildReport, build_dataset
+from sensemap_bench.data.builder import BuildReport, build_dataset, check_report_splits
 from sensemap_bench.tracking.run import TrackedRun
 
 log = logging.getLogger(__name__)
 
 
 def run(cfg: DictConfig, tracked: TrackedRun) -> BuildReport:
-    report = build_dataset(cfg, progress=bool(cfg.task.get("progress", True)))
+    report = build_dataset(cfg, progress=bool(cfg.task.get("progress", True)), require_splits=True)
+    check_report_splits(report, cfg)  # also a dataset built before, by a build that did not check
     if cfg.task.get("validate", True):
         layout.validate_dataset(report.path)
     tracked.set_tags({"dataset_id": report.dataset_id, "dataset_path": str(report.path)})

@@ -84,6 +84,10 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, float]:
         source = with_retry(client.get_run)(run_id)
     except Exception as exc:  # noqa: BLE001
         raise EvaluateError(f"run_id={run_id}: no such MLflow run at {tracked.uri} ({exc})") from None
+    kind = source.data.tags.get("task")
+    if kind != "train":
+        raise EvaluateError(f"run_id={run_id}: a {kind or 'untagged'} run, not a training run "
+                            "(task=evaluate re-tests the checkpoint of a task=train run)")
     which = str(cfg.task.get("checkpoint", "best"))
     with tempfile.TemporaryDirectory() as tmp:
         scfg = source_config(client, run_id, Path(tmp))

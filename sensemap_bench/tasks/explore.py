@@ -28,6 +28,7 @@ from omegaconf import DictConfig, OmegaConf
 from sensemap_bench.explore.episode import EpisodeResult, EpisodeSettings, run_episode
 from sensemap_bench.explore.metrics import SUMMARY_KEYS, aggregate, coverage_on_grid, time_grid
 from sensemap_bench.report.schema import PURPOSE_EXPLORER, TAG_PURPOSE
+from sensemap_bench.workers import portable_errors
 from sensemap_bench.world.types import Pose
 
 log = logging.getLogger(__name__)
@@ -71,6 +72,8 @@ def test_worlds(cfg: DictConfig, ws: WorldSettings, n_maps: int) -> list:
     from sensemap_bench.data.simulate import iter_jobs
     from sensemap_bench.world.raster import rasterize
 
+    if n_maps < 1:
+        raise ValueError(f"task.maps={n_maps}: expected an integer >= 1")
     cfg = resolve_fallback(cfg)
     ratio = float(cfg.dataset.get("train_ratio", 0.75))
     worlds = []
@@ -79,7 +82,8 @@ def test_worlds(cfg: DictConfig, ws: WorldSettings, n_maps: int) -> list:
             continue
         world = rasterize(job.plan, ws.meters_per_pixel, ws.robot_radius_px)
         if not world.start_mask.any():
-            log.warning("map %s has no valid start for radius %.1f px; skipped", world.map_id, ws.robot_radius_px)
+            log.warning("map %s%s has no valid start for radius %.1f px; skipped", world.map_id,
+                        f" ({world.meta['file']})" if (world.meta or {}).get("file") else "", ws.robot_radius_px)
             continue
         worlds.append(world)
         if len(worlds) >= n_maps:
@@ -138,6 +142,7 @@ def resolve_predictor_source(explorer_cfg: DictConfig, tracking_uri: str) -> dic
     if p.get("checkpoint"):
         return {"checkpoint": str(p.checkpoint)}
     if p.get("run_id"):
+        check_predictor_run(str(p.run_id), tracking_uri)
         return {"run_id": str(p.run_id)}
     from mlflow.tracking import MlflowClient
 
@@ -159,6 +164,23 @@ def resolve_predictor_source(explorer_cfg: DictConfig, tracking_uri: str) -> dic
     return {"run_id": runs[0].info.run_id}
 
 
+def check_predictor_run(run_id: str, tracking_uri: str) -> None:
+    """``explorer.predictor.run_id`` names a training run of this store (checked before any episode)."""
+    from mlflow.tracking import MlflowClient
+
+    from sensemap_bench.tracking.store import first_line, redact
+
+    try:
+        run = MlflowClient(tracking_uri=tracking_uri).get_run(run_id)
+    except Exception as exc:  # noqa: BLE001 - MLflow's own exception: one line naming key and store
+        raise ValueError(f"explorer.predictor.run_id={run_id!r}: no such MLflow run in {redact(tracking_uri)} "
+                         f"({first_line(exc)})") from None
+    task = run.data.tags.get("task")
+    if task != "train":
+        raise ValueError(f"explorer.predictor.run_id={run_id!r}: run is a {task or 'untagged'} run, "
+                         "not a training run (tags.task != 'train')")
+
+
 # --------------------------------------------------------------------------- workers
 
 _STATE: dict[str, Any] = {}
@@ -169,14 +191,27 @@ def _init_worker(explorer_cfg: dict, ws: WorldSettings, settings: EpisodeSetting
     import torch
 
     torch.set_num_threads(1)
-    _STATE.update(explorer_cfg=explorer_cfg, ws=ws, settings=settings, predictor=None)
+    _STATE.update(explorer_cfg=explorer_cfg, ws=ws, settings=settings, predictor=None, init_error=None)
     if pred_src and not pred_src.get("oracle"):
         from sensemap_bench.explore.predictor import load_predictor
 
-        _STATE["predictor"] = load_predictor(tracking_uri=tracking_uri, **pred_src)
+        try:
+            _STATE["predictor"] = load_predictor(tracking_uri=tracking_uri, **pred_src)
+        except Exception as exc:
+            if mp.parent_process() is None:
+                raise
+            # a pool respawns a worker whose initializer raised, for ever: report it from the first task
+            _STATE["init_error"] = exc
 
 
+@portable_errors
 def _run_one(job: tuple) -> EpisodeResult:
+    if _STATE.get("init_error") is not None:
+        raise _STATE["init_error"]
+    return _episode(job)
+
+
+def _episode(job: tuple) -> EpisodeResult:
     from sensemap_bench.world.lidar import Lidar
 
     world, start, seed, keep_maps = job

@@ -25,7 +25,8 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> stats.StatsResult:
     out.mkdir(parents=True, exist_ok=True)
     frames = [int(f) for f in cfg.task.get("frames", [0])]
     counts = stats.collect_counts(root, frames=frames, workers=int(cfg.task.get("workers", 1) or 1),
-                                  progress=bool(cfg.task.get("progress", True)))
+                                  progress=bool(cfg.task.get("progress", True)),
+                                  verify=bool(cfg.task.get("verify", False)))
     paper = stats.paper_values()
     result = stats.compute_tables(counts, paper)
     title = f"Dataset statistics: {root.name}"

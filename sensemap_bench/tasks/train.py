@@ -71,13 +71,14 @@ def build_datamodule(cfg: DictConfig):
         gt_threshold=float(loader.get("gt_threshold", 0.5)),
         pin_memory=cfg.trainer.accelerator != "cpu",
         drop_last=bool(cfg.trainer.get("drop_last", True)),
+        validate=bool(loader.get("verify", False)),
     )
 
 
 def dataset_root(cfg: DictConfig) -> Path:
     from sensemap_bench.data import ensure_dataset
 
-    return Path(ensure_dataset(cfg, progress=bool(cfg.trainer.get("progress_bar", False))))
+    return Path(ensure_dataset(cfg, progress=bool(cfg.trainer.get("progress_bar", False)), require_splits=True))
 
 
 def val_metrics(cfg: DictConfig):

@@ -10,10 +10,11 @@ import hashlib
 import logging
 import os
 import signal
+import sys
 import tempfile
 import traceback
 from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,10 +23,12 @@ from hydra.errors import CompactHydraException
 from omegaconf import DictConfig, OmegaConf
 
 from sensemap_bench.config import project_root
+from sensemap_bench.tracking import owner as owners
 from sensemap_bench.tracking import provenance
 from sensemap_bench.tracking.store import (
     TrackingUnavailable,
     check_reachable,
+    check_sqlite_path,
     ensure_experiment,
     first_line,
     redact,
@@ -62,6 +65,11 @@ def compact_errors() -> bool:
 
 class Terminated(BaseException):
     """Raised in the main thread on SIGTERM (e.g. SLURM pre-emption) so the run ends KILLED."""
+
+
+#: Signals received since the current job's run opened. Lightning turns a KeyboardInterrupt into
+#: ``SystemExit(1)``, so the exception alone cannot tell an interrupted job from a failed one.
+_RECEIVED: list[int] = []
 
 
 @dataclass
@@ -152,11 +160,12 @@ class SecondaryRankRun(TrackedRun):
         return ""
 
 
-def make_client(uri: str):
+def make_client(uri: str, create_dirs: bool = False):
     """An ``MlflowClient`` on ``uri``; a store that cannot be reached or used: ``TrackingUnavailable``."""
     from mlflow.tracking import MlflowClient
 
     check_reachable(uri)  # before MLflow's own minutes-long connection retries
+    check_sqlite_path(uri, create_dirs)  # before MLflow creates folders or a fresh store somewhere
     try:
         return MlflowClient(tracking_uri=uri)
     except Exception as exc:  # noqa: BLE001 - e.g. an sqlite file that cannot be opened
@@ -215,13 +224,23 @@ def hydra_runtime() -> tuple[list[str], int | None, Path | None, str | None]:
 
 
 def find_resumable(client, experiment_id: str, key: str) -> str | None:
+    """The latest unfinished run of ``key`` that no live process may own: ended FAILED/KILLED, or a
+    RUNNING run from before owners were recorded (a RUNNING one of a dead owner on this host was marked
+    KILLED by ``owners.reconcile``; one of another host may still be running there)."""
     runs = with_retry(client.search_runs)(
         [experiment_id],
         filter_string=f"tags.`{TAG_PREFIX}run_key` = '{key}' and attributes.status != 'FINISHED'",
         order_by=["attributes.start_time DESC"],
-        max_results=1,
+        max_results=20,
     )
-    return runs[0].info.run_id if runs else None
+    for r in runs:
+        if r.info.status != "RUNNING" or owners.TAG_HOST not in r.data.tags:
+            return r.info.run_id
+    return None
+
+
+def lock_folder(cfg: DictConfig) -> Path:
+    return Path(str(OmegaConf.select(cfg, "paths.root", default=None) or project_root())) / "outputs" / "locks"
 
 
 @contextmanager
@@ -241,38 +260,62 @@ def tracked_run(cfg: DictConfig, task: str | None = None, resume: bool = False) 
             None, os.environ.get(RUN_ENV, ""), "", uri, resumed=os.environ.get(RESUMED_ENV) == "1"
         )
         return
-    client = make_client(uri)
+    client = make_client(uri, create_dirs=bool(OmegaConf.select(cfg, "tracking.create_dirs", default=False)))
     experiment_id = ensure_experiment(client, experiment, artifact_root, uri)
     overrides, job_num, logfile, sweep_id = hydra_runtime()
     choices = provenance.hydra_choices()
     key = run_key(cfg)
     parent = os.environ.get(PARENT_ENV) if job_num is not None else None
 
-    run_id = find_resumable(client, experiment_id, key) if resume else None
-    resumed = run_id is not None
-    if resumed:
-        with_retry(client.update_run)(run_id, status="RUNNING")
-        log.info("resuming MLflow run %s", run_id)
-    else:
-        tags = {"mlflow.runName": run_name(task, choices, job_num)}
-        if parent:
-            tags["mlflow.parentRunId"] = parent
-        run_id = with_retry(client.create_run)(
-            experiment_id, tags=tags, run_name=tags["mlflow.runName"]
-        ).info.run_id
+    from mlflow.entities import RunTag
+
+    held = ExitStack()
+    if resume:  # one job per config at a time: no two adopt the same run or share a checkpoint folder
+        held.enter_context(owners.job_lock(lock_folder(cfg), key, task))
+    try:
+        owner = owners.this_process()
+        writable(uri, lambda: owners.reconcile(
+            client, [e.experiment_id for e in with_retry(client.search_experiments)()], f"process {owner.pid}"
+        ))
+        run_id = find_resumable(client, experiment_id, key) if resume else None
+        resumed = run_id is not None
+        if resumed:
+            with_retry(client.log_batch)(run_id, tags=[RunTag(k, v) for k, v in owner.tags().items()])
+            with_retry(client.update_run)(run_id, status="RUNNING")
+            log.info("resuming MLflow run %s", run_id)
+        else:
+            tags = {"mlflow.runName": run_name(task, choices, job_num), **owner.tags()}
+            if parent:
+                tags["mlflow.parentRunId"] = parent
+            run_id = writable(uri, lambda: with_retry(client.create_run)(
+                experiment_id, tags=tags, run_name=tags["mlflow.runName"]
+            ).info.run_id)
+    except BaseException:
+        held.close()
+        raise
     run = TrackedRun(client, run_id, experiment_id, uri, resumed=resumed)
     os.environ[RUN_ENV] = run_id  # inherited by ranks Lightning launches for this job
     os.environ[RESUMED_ENV] = "1" if resumed else "0"
 
+    _RECEIVED.clear()
     previous = install_sigterm()
+    previous_int = install_sigint()
     status = "FINISHED"
     try:
         log_provenance(run, cfg, task, choices, key, sweep_id, overrides)
         yield run
-    except (KeyboardInterrupt, Terminated):
-        status = "KILLED"
-        raise
     except BaseException as exc:
+        signum = interrupt_signal(exc)
+        if signum is not None:
+            status = "KILLED"
+            name = signal.Signals(signum).name
+            again = "; the same command resumes it" if resume else ""
+            message = f"Interrupted by {name}: MLflow run {run_id} ended KILLED{again}"
+            log.warning(message)
+            if compact_errors():
+                print(message, file=sys.stderr)
+                raise SystemExit(128 + signum) from None
+            raise
         status = "FAILED"
         try:
             run.log_text(traceback.format_exc(), "error/traceback.txt")
@@ -287,6 +330,7 @@ def tracked_run(cfg: DictConfig, task: str | None = None, resume: bool = False) 
         raise
     finally:
         restore_sigterm(previous)
+        restore_sigint(previous_int)
         os.environ.pop(RUN_ENV, None)
         os.environ.pop(RESUMED_ENV, None)
         if logfile is not None and logfile.is_file():
@@ -295,6 +339,7 @@ def tracked_run(cfg: DictConfig, task: str | None = None, resume: bool = False) 
             except Exception:  # noqa: BLE001 - the status below matters more than the log copy
                 log.warning("could not attach log file %s", logfile)
         with_retry(client.set_terminated)(run_id, status=status)
+        held.close()
 
 
 def log_provenance(
@@ -344,6 +389,7 @@ def install_sigterm():
             signal.signal(signum, signal.SIG_DFL)
             os.kill(os.getpid(), signum)
             return
+        _RECEIVED.append(signum)
         raise Terminated(f"signal {signum}")
 
     global _FORK_HOOKED
@@ -370,3 +416,52 @@ def _default_sigterm_in_child() -> None:
 def restore_sigterm(previous) -> None:
     if previous is not None:
         signal.signal(signal.SIGTERM, previous)
+
+
+def install_sigint():
+    """Ctrl-C raises ``KeyboardInterrupt`` as usual, and is remembered (see ``_RECEIVED``); further
+    Ctrl-Cs while the job winds down are ignored, so its run still gets its status."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    owner = os.getpid()
+
+    def handler(signum, frame):
+        if os.getpid() != owner:  # a forked worker: the parent stops it
+            return
+        if _RECEIVED:
+            return
+        _RECEIVED.append(signum)
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGINT, handler)
+
+
+def restore_sigint(previous) -> None:
+    if previous is not None:
+        signal.signal(signal.SIGINT, previous)
+
+
+def interrupt_signal(exc: BaseException) -> int | None:
+    """The signal that ended the job (SIGINT, SIGTERM), or None for an ordinary failure."""
+    if _RECEIVED:
+        return _RECEIVED[0]
+    if isinstance(exc, KeyboardInterrupt):
+        return signal.SIGINT
+    if isinstance(exc, Terminated):
+        return signal.SIGTERM
+    return None
+
+
+def writable(uri: str, fn):
+    """``fn()``, with a write refused by a read-only sqlite store as one ``TrackingUnavailable`` line."""
+    try:
+        return fn()
+    except Exception as exc:
+        if "readonly database" in str(exc).lower() or "read-only" in str(exc).lower():
+            raise TrackingUnavailable(
+                f"MLflow tracking URI {redact(uri)!r} is read-only ({first_line(exc)}); "
+                "point tracking.uri at a store you can write"
+            ) from None
+        raise

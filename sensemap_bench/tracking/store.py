@@ -86,6 +86,40 @@ def resolve_tracking_uri(uri: str | None, root: str | Path) -> str:
     return uri
 
 
+def sqlite_path(uri: str) -> Path | None:
+    """The file of a ``sqlite:///`` URI (None for other stores and in-memory databases)."""
+    if not uri.startswith("sqlite:///"):
+        return None
+    path = uri[len("sqlite:///") :].split("?", 1)[0]
+    return Path(path) if path and path != ":memory:" else None
+
+
+def check_sqlite_path(uri: str, create_dirs: bool = False) -> None:
+    """One line instead of a fresh store made somewhere unintended, or SQLAlchemy's traceback.
+
+    A missing folder is an error unless ``create_dirs`` (``tracking.create_dirs: true``): a mistyped
+    ``sqlite:////nonexistent/dir/x.db`` would otherwise create folders and an empty store there. A
+    store sqlite cannot write (file or folder, which holds its journal) is named as read-only.
+    """
+    path = sqlite_path(uri)
+    if path is None:
+        return
+    folder = path.parent
+    if not folder.is_dir():
+        if not create_dirs:
+            raise TrackingUnavailable(
+                f"MLflow tracking URI {redact(uri)!r}: folder {folder} does not exist "
+                "(a typo? set tracking.create_dirs=true to create it)"
+            )
+        folder.mkdir(parents=True, exist_ok=True)
+    if path.exists() and not os.access(path, os.W_OK):
+        raise TrackingUnavailable(f"MLflow tracking URI {redact(uri)!r}: store {path} is read-only "
+                                  "(no write permission); point tracking.uri at a store you can write")
+    if not os.access(folder, os.W_OK):
+        raise TrackingUnavailable(f"MLflow tracking URI {redact(uri)!r}: folder {folder} of the store is "
+                                  "read-only (sqlite writes its journal there); point tracking.uri elsewhere")
+
+
 def is_locked_error(exc: BaseException) -> bool:
     text = str(exc).lower()
     return "database is locked" in text or "database table is locked" in text or "busy" in text
