@@ -122,7 +122,10 @@ RULES: tuple[Rule, ...] = (
 
 
 def _value(cfg: DictConfig, key: str) -> Any:
-    return OmegaConf.select(cfg, key, default=_ABSENT, throw_on_missing=False)
+    try:
+        return OmegaConf.select(cfg, key, default=_ABSENT, throw_on_missing=False)
+    except Exception:  # noqa: BLE001 - another shape (e.g. a list of sources): not this rule's key
+        return _ABSENT
 
 
 def describe(value: Any) -> str:

@@ -73,7 +73,7 @@ class SimSettings:
     @classmethod
     def from_cfg(cls, cfg: DictConfig) -> SimSettings:
         d, w = cfg.dataset, cfg.world
-        plain = lambda node: OmegaConf.to_container(node, resolve=True) if node is not None else {}  # noqa: E731
+        plain = lambda node: OmegaConf.to_container(node, resolve=True) if node is not None else {}
         return cls(
             crop_size=crop_size_of(plain(d), plain(w)),
             sample_every_k=int(d.sample_every_k),

@@ -44,8 +44,12 @@ class Owner:
     proc_start: str  # "<boot id>/<ticks since boot>", for the liveness check ("" where /proc is absent)
 
     def tags(self) -> dict[str, str]:
-        return {TAG_HOST: self.host, TAG_PID: str(self.pid), TAG_STARTED: self.started,
-                TAG_PROC_START: self.proc_start}
+        return {
+            TAG_HOST: self.host,
+            TAG_PID: str(self.pid),
+            TAG_STARTED: self.started,
+            TAG_PROC_START: self.proc_start,
+        }
 
 
 def _boot_id() -> str:
@@ -96,9 +100,8 @@ def owner_alive(tags: Mapping[str, str]) -> bool | None:
     stat = _proc_stat(pid_n)
     if stat is not None and stat[0] in ("Z", "X"):
         return False  # dead, not yet reaped
-    if recorded and stat is not None and recorded != proc_start(pid_n):
-        return False  # the pid was reused by a later process
-    return True
+    # a recorded start time that differs: the pid was reused by a later process
+    return not (recorded and stat is not None and recorded != proc_start(pid_n))
 
 
 def reconcile(client, experiment_ids: list[str], by_run: str) -> list[str]:
@@ -117,8 +120,10 @@ def reconcile(client, experiment_ids: list[str], by_run: str) -> list[str]:
         if r.info.run_id == by_run or owner_alive(r.data.tags) is not False:
             continue
         t = r.data.tags
-        reason = (f"owner process {t.get(TAG_PID)} on {t.get(TAG_HOST)} (started {t.get(TAG_STARTED, '?')}) "
-                  f"ended without closing the run (killed?); marked KILLED at {now} by run {by_run}")
+        reason = (
+            f"owner process {t.get(TAG_PID)} on {t.get(TAG_HOST)} (started {t.get(TAG_STARTED, '?')}) "
+            f"ended without closing the run (killed?); marked KILLED at {now} by run {by_run}"
+        )
         with_retry(client.set_tag)(r.info.run_id, TAG_KILLED_REASON, reason)
         with_retry(client.set_terminated)(r.info.run_id, status="KILLED")
         log.warning("run %s was left RUNNING by a dead process: %s", r.info.run_id, reason)
@@ -131,8 +136,7 @@ def job_lock(folder: Path, key: str, what: str) -> Iterator[Path]:
     """Hold ``<folder>/<key>.lock`` for the job's lifetime; an identical job running: ``JobLocked``."""
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{key}.lock"
-    handle = open(path, "a+")
-    try:
+    with open(path, "a+") as handle:  # closing it releases the lock
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -147,5 +151,3 @@ def job_lock(folder: Path, key: str, what: str) -> Iterator[Path]:
         handle.write(f"{os.getpid()} on {socket.gethostname()}\n")
         handle.flush()
         yield path
-    finally:
-        handle.close()  # releases the lock

@@ -330,7 +330,6 @@ def tracked_run(cfg: DictConfig, task: str | None = None, resume: bool = False) 
         raise
     finally:
         restore_sigterm(previous)
-        restore_sigint(previous_int)
         os.environ.pop(RUN_ENV, None)
         os.environ.pop(RESUMED_ENV, None)
         if logfile is not None and logfile.is_file():
@@ -339,6 +338,7 @@ def tracked_run(cfg: DictConfig, task: str | None = None, resume: bool = False) 
             except Exception:  # noqa: BLE001 - the status below matters more than the log copy
                 log.warning("could not attach log file %s", logfile)
         with_retry(client.set_terminated)(run_id, status=status)
+        restore_sigint(previous_int)  # only now: a second Ctrl-C while winding down is ignored
         held.close()
 
 

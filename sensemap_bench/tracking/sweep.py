@@ -16,6 +16,7 @@ import uuid
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
+from sensemap_bench.tracking import owner as owners
 from sensemap_bench.tracking.run import (
     PARENT_ENV,
     SWEEP_ENV,
@@ -69,6 +70,7 @@ class SweepParentRun(Callback):
             "sweep_id": sweep_id,
             "sensemap.role": "sweep",
             "sweep_overrides": " ".join(config.hydra.overrides.task),
+            **owners.this_process().tags(),  # a SIGKILLed sweep's parent is reconciled like any run
         }
         run = with_retry(self.client.create_run)(experiment_id, tags=tags, run_name=tags["mlflow.runName"])
         self.parent_id = run.info.run_id

@@ -12,8 +12,13 @@ from sensemap_bench.tracking.testing import TEST_SEARCHPATH, search
 def one_line(out: str, *needles: str) -> str:
     """The single line of ``out`` holding every needle; no traceback anywhere."""
     assert "Traceback" not in out, out[-3000:]
-    lines = [ln for ln in out.splitlines() if all(n in ln for n in needles)
-             and not ln.startswith("Error executing job with overrides") and "][" not in ln[:40]]
+    lines = [
+        ln
+        for ln in out.splitlines()
+        if all(n in ln for n in needles)
+        and not ln.startswith("Error executing job with overrides")
+        and "][" not in ln[:40]
+    ]
     assert len(lines) == 1, f"{len(lines)} lines with {needles}:\n{out[-3000:]}"
     return lines[0]
 
@@ -51,3 +56,6 @@ def wait_until(predicate, timeout: float, proc: subprocess.Popen | None = None, 
 
 WAIT = [TEST_SEARCHPATH, "task=sbtest_wait"]
 METRICS = [TEST_SEARCHPATH, "task=sbtest_metrics"]
+
+#: generous: on two shared cores an app start (torch, MLflow, Hydra imports) can take minutes
+APP_TIMEOUT = 600

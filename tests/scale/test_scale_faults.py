@@ -67,8 +67,10 @@ def test_sigkill_during_dataset_build_then_rerun_verifies(store, tmp_path):
     assert sum(len(v) for v in splits.values()) == 240
 
     runs = search(store.uri).set_index("status")
-    # the SIGKILLed job could not close its run; the rerun reused the finished shards
-    assert sorted(runs.index) == ["FINISHED", "RUNNING"]
+    # the SIGKILLed job could not close its run: the rerun marked it KILLED (its owner is gone) and
+    # reused the finished shards
+    assert sorted(runs.index) == ["FINISHED", "KILLED"]
+    assert f"owner process {app.proc.pid}" in runs.loc["KILLED", "tags.sensemap.killed_reason"]
     assert runs.loc["FINISHED", "metrics.shards_reused"] == kept >= 2
 
 
