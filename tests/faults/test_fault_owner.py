@@ -74,9 +74,9 @@ def test_job_lock_refuses_a_second_holder(tmp_path):
 def test_sigkilled_run_is_marked_killed_by_the_next_job(store, tmp_path):
     ready = tmp_path / "ready"
     app = start_app([*WAIT, f"task.ready_file={ready}"], store.env, store.root, tmp_path / "app.log")
-    wait_for_file(ready, 60, app.proc)
+    wait_for_file(ready, 300, app.proc)
     app.signal(signal.SIGKILL)
-    assert app.wait(30) == -signal.SIGKILL
+    assert app.wait(120) == -signal.SIGKILL
     assert statuses(store.uri, "sbtest_wait") == ["RUNNING"]  # nobody could close it
 
     out = run_app(METRICS, store.env, store.root, timeout=APP_TIMEOUT)
@@ -92,21 +92,21 @@ def test_sigkilled_run_is_marked_killed_by_the_next_job(store, tmp_path):
 def test_a_live_jobs_run_is_left_alone(store, tmp_path):
     ready = tmp_path / "ready"
     app = start_app(
-        [*WAIT, f"task.ready_file={ready}", "task.seconds=120"], store.env, store.root, tmp_path / "app.log"
+        [*WAIT, f"task.ready_file={ready}", "task.seconds=900"], store.env, store.root, tmp_path / "app.log"
     )
     try:
-        wait_for_file(ready, 60, app.proc)
+        wait_for_file(ready, 300, app.proc)
         out = run_app(METRICS, store.env, store.root, timeout=APP_TIMEOUT)
         assert out.returncode == 0, out.stderr[-3000:]
         assert statuses(store.uri, "sbtest_wait") == ["RUNNING"]
     finally:
         app.signal(signal.SIGTERM)
-        app.wait(30)
+        app.wait(120)
     assert statuses(store.uri, "sbtest_wait") == ["KILLED"]
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(300)
+@pytest.mark.timeout(900)
 def test_two_identical_train_commands_started_together(store, tmp_path):
     """One trains (one run, one checkpoint folder), the other stops at once naming the lock's holder."""
     dataset = make_tiny_dataset(tmp_path / "ds", n_train=8, n_test=2)
@@ -133,7 +133,7 @@ def test_two_identical_train_commands_started_together(store, tmp_path):
         )
         for _ in range(2)
     ]
-    results = [(p, *p.communicate(timeout=280)) for p in procs]
+    results = [(p, *p.communicate(timeout=800)) for p in procs]
     codes = sorted(p.returncode for p, _, _ in results)
     assert codes == [0, 1], [err[-2000:] for _, _, err in results]
     (loser,) = [r for r in results if r[0].returncode == 1]

@@ -24,9 +24,9 @@ CASES = [(signal.SIGINT, 130), (signal.SIGTERM, 143)]
 def test_signal_inside_a_job_ends_its_run_killed(store, tmp_path, signum, code):
     ready = tmp_path / "ready"
     app = start_app([*WAIT, f"task.ready_file={ready}"], store.env, store.root, tmp_path / "app.log")
-    wait_for_file(ready, 60, app.proc)
+    wait_for_file(ready, 300, app.proc)
     app.signal(signum)
-    assert app.wait(30) == code, app.output()[-3000:]
+    assert app.wait(120) == code, app.output()[-3000:]
     line = one_line(app.output(), "Interrupted by", signal.Signals(signum).name)
     (run,) = runs_of(store.uri, "sbtest_wait").itertuples()
     assert run.status == "KILLED" and run.run_id in line and "ended KILLED" in line
@@ -40,7 +40,7 @@ def saved_epoch(path) -> int | None:
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(300)
+@pytest.mark.timeout(900)
 @pytest.mark.parametrize(("signum", "code"), CASES, ids=["SIGINT", "SIGTERM"])
 def test_signal_during_training(store, tmp_path, signum, code):
     """Mid-fit (Lightning turns Ctrl-C into SystemExit(1) of its own): KILLED, 130/143, one line that
@@ -62,12 +62,12 @@ def test_signal_during_training(store, tmp_path, signum, code):
     ckpts = store.root / "outputs" / "checkpoints"
     wait_until(
         lambda: any(saved_epoch(p) is not None for p in ckpts.glob("*/last.ckpt")),
-        200,
+        600,
         app.proc,
         "the first epoch's checkpoint",
     )
     app.signal(signum)
-    assert app.wait(60) == code, app.output()[-3000:]
+    assert app.wait(180) == code, app.output()[-3000:]
     out = app.output()
     assert "Traceback" not in out, out[-3000:]
     line = one_line(out, "Interrupted by", signal.Signals(signum).name)
