@@ -17,6 +17,7 @@ TINY = [
     "dataset.samples=12", "dataset.crop_size=32", "dataset.sample_every_k=3", "dataset.samples_per_episode=3",
     "dataset.source.n_plans=8", "dataset.source.kinds=[apartment]", "world.meters_per_pixel=0.125",
     "world.lidar.range_px=16", "world.lidar.beams=180", "scale=testscale",
+    "dataset.starts_per_map=1",  # 3 crops a map: 12 samples span train and test maps (a build must serve both)
 ]
 
 
