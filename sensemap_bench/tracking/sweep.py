@@ -18,6 +18,7 @@ from omegaconf import DictConfig
 
 from sensemap_bench.config import project_root
 from sensemap_bench.tracking import provenance
+from sensemap_bench.tracking import owner as owners
 from sensemap_bench.tracking.run import (
     PARENT_ENV,
     SWEEP_ENV,
@@ -74,6 +75,7 @@ class SweepParentRun(Callback):
             "sensemap.role": "sweep",
             "sweep_overrides": " ".join(config.hydra.overrides.task),
             **provenance.mlflow_source_tags(commit),
+            **owners.this_process().tags(),  # a SIGKILLed sweep's parent is reconciled like any run
         }
         run = with_retry(self.client.create_run)(experiment_id, tags=tags, run_name=tags["mlflow.runName"])
         self.parent_id = run.info.run_id
