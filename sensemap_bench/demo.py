@@ -22,12 +22,7 @@ STEPS: list[tuple[str, list[str]]] = [
      ["-m", "task=train", *PRESET, "model=unet,sensemapnet", "loss=mse,mix"]),
     ("training: Table 5 (LaMa-Fourier, SenseMapNetLarge)",
      ["-m", "task=train", *PRESET, "model=lama_fourier,sensemapnet_large", "loss=mix"]),
-    # Table 4's 2 x 8 batches leave a model that predicts little more than the obstacle prior, and the
-    # SenseMap explorer, planning on that, stops early; the explorers get models trained 15x longer,
-    # tagged so the explore task prefers them and Tables 4-5 (one budget for all rows) leave them out.
-    ("training: the explorers' models (6 x 40 batches, purpose=explorer)",
-     ["-m", "task=train", *PRESET, "model=sensemapnet,sensemapnet_large", "loss=mix", "trainer.max_epochs=6",
-      "trainer.limit_train_batches=40", "+tags.purpose=explorer"]),
+    # one budget, one model per row: the SenseMap explorers plan with Table 4/5's hybrid-loss models
     ("exploration: Table 6 (frontier, SenseMap, SenseMapLarge)",
      ["-m", "task=explore", *PRESET, "explorer=frontier,sensemap,sensemap_large",
       "task.maps=3", "task.starts=2", "task.pngs=2"]),

@@ -12,11 +12,12 @@ dataset:
   samples: 2000
   loader:
     resize: 64
-# Training (issue 6): a few short epochs on CPU; every epoch a random 8-batch share of the training set.
+# Training (issue 14): every Table 4/5 model sees 4 x 60 batches x 8 = 1,920 training samples (each
+# epoch a random 60-batch share of the training set); the explorers use the hybrid-loss models themselves.
 trainer:
-  max_epochs: 2
+  max_epochs: 4
   batch_size: 8
-  limit_train_batches: 8
+  limit_train_batches: 60
   limit_val_batches: 2
   test:
     max_batches: 4

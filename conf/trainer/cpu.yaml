@@ -6,7 +6,15 @@ defaults:
 name: cpu
 accelerator: cpu
 devices: 1
-precision: 32-true
+# auto: bf16-mixed where this CPU has fast bf16 (AMX / avx512_bf16, confirmed by a cached measured
+# probe, sensemap_bench.hardware.fast_bf16), else 32-true. Speed switches: sensemap_bench/train/speed.py.
+precision: auto
+# intra-op threads: auto = the cores the load average leaves free (a busy shared CPU: 1); null = torch's
+threads: auto
+# NHWC weights/activations; auto = with bf16 only (no faster in fp32 here)
+channels_last: auto
+# keep each decoded sample in memory after its first read (identical tensors, no PNG decode per epoch)
+cache_decoded: true
 max_epochs: 4
 batch_size: 8
 num_workers: 0
@@ -26,6 +34,8 @@ optimizer:
   switch_fraction: 0.5
   betas: [0.9, 0.999]
   weight_decay: 0.0
+  # one fused Adam kernel per step (same update up to float rounding); false: torch's foreach default
+  fused: true
 # best.ckpt follows this validation metric
 checkpoint:
   monitor: val/loss

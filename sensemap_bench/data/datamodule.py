@@ -63,6 +63,7 @@ class SenseMapDataset(Dataset):
         resize: int | None = None,
         gt_threshold: float = 0.5,
         size: tuple[int, int] | None = None,
+        cache: bool = False,
     ):
         if split not in layout.SPLITS:
             raise ValueError(f"split must be one of {layout.SPLITS}, got {split!r}")
@@ -72,11 +73,21 @@ class SenseMapDataset(Dataset):
         self.resize = int(resize) if resize else None
         self.gt_threshold = float(gt_threshold)
         self.size = size
+        # decoded samples by index (``cache``: each PNG pair is read once; per loader worker process)
+        self._cache: dict[int, tuple[torch.Tensor, torch.Tensor]] | None = {} if cache else None
 
     def __len__(self) -> int:
         return len(self.names)
 
     def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor]:
+        if self._cache is not None:
+            if i not in self._cache:
+                self._cache[i] = self._load(i)
+            obs, gt = self._cache[i]
+            return obs.clone(), gt.clone()  # a consumer may write into its batch
+        return self._load(i)
+
+    def _load(self, i: int) -> tuple[torch.Tensor, torch.Tensor]:
         name = self.names[i]
         obs_img = layout.read_obs(layout.obs_path(self.root, self.split, name), self.size)
         gt_img = layout.read_gt(layout.gt_path(self.root, self.split, name), obs_img.shape[:2])
@@ -143,8 +154,10 @@ class SenseMapDataModule(LightningDataModule):
         validate: bool = False,
         pin_memory: bool = False,
         drop_last: bool = False,
+        cache: bool = False,
     ):
         super().__init__()
+        self.cache = bool(cache)
         self.root = Path(root)
         self.batch_size = int(batch_size)
         self.num_workers = int(num_workers)
@@ -169,8 +182,8 @@ class SenseMapDataModule(LightningDataModule):
             train_names, map_key_of(self.root, "train", train_names), self.val_fraction, self.seed
         )
         kw = {"resize": self.resize, "gt_threshold": self.gt_threshold, "size": size}
-        self.train_set = SenseMapDataset(self.root, "train", train, **kw)
-        self.val_set = SenseMapDataset(self.root, "train", val, **kw)
+        self.train_set = SenseMapDataset(self.root, "train", train, cache=self.cache, **kw)
+        self.val_set = SenseMapDataset(self.root, "train", val, cache=self.cache, **kw)
         self.test_set = SenseMapDataset(self.root, "test", index["test"], **kw)
         log.info("dataset %s: train %d, val %d, test %d samples (size %s, resize %s)",
                  self.root, len(train), len(val), len(index["test"]), size, self.resize)

@@ -82,6 +82,7 @@ class MapMetrics:
     def reset(self) -> None:
         self._n = 0
         self._ssim_sum = 0.0
+        self._ssim_sq = 0.0  # for ssim_std: the report's claims give a 95% interval of the mean
         self._mse_sum = 0.0
         self._all = ConfusionCounts()
         self._unobs = ConfusionCounts()
@@ -98,7 +99,9 @@ class MapMetrics:
             raise ValueError(
                 f"MapMetrics: observation {tuple(observation.shape)} does not match prediction {tuple(pred.shape)}"
             )
-        self._ssim_sum += float(ssim(pred, target, reduction="none").double().sum())
+        per_sample = ssim(pred, target, reduction="none").double()
+        self._ssim_sum += float(per_sample.sum())
+        self._ssim_sq += float((per_sample**2).sum())
         self._mse_sum += float(((pred - target) ** 2).mean(dim=(1, 2, 3)).double().sum())
         self._all = self._all + confusion_counts(pred, target, None, self.threshold)
         self._unobs = self._unobs + confusion_counts(pred, target, mask, self.threshold)
@@ -115,6 +118,9 @@ class MapMetrics:
             "ssim": self._ssim_sum / self._n,
             "mse": self._mse_sum / self._n,
         }
+        if self._n > 1:  # sample standard deviation of the per-map SSIM
+            var = (self._ssim_sq - self._n * out["ssim"] ** 2) / (self._n - 1)
+            out["ssim_std"] = max(var, 0.0) ** 0.5
         if self.lpips is not None:
             out["lpips"] = self.lpips.compute()
         if self.fid is not None:

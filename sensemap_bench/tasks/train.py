@@ -18,11 +18,13 @@ from pathlib import Path
 from typing import Any
 
 import lightning as L
+import torch
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from sensemap_bench.tracking.run import TAG_PREFIX, TrackedRun, run_key
 from sensemap_bench.train import checkpoints as ck
+from sensemap_bench.train import speed
 from sensemap_bench.train.callbacks import MlflowTracking, count_parameters
 from sensemap_bench.train.evaluation import EvalSettings, evaluate_predictor, log_results
 from sensemap_bench.train.lama import LamaModule, LamaWeights
@@ -38,6 +40,8 @@ warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode a
 #: Models whose own training protocol ``trainer.protocol: auto`` selects (by ``model._target_``).
 NATIVE_PROTOCOLS: dict[str, str] = {"baselines.lama_fourier.LamaFourier": "lama"}
 PROTOCOLS = ("supervised", "lama")
+#: the report's header shows it per model (issue 14: the demo's training budget)
+SAMPLES_SEEN = "train/samples_seen"
 LAMA_PERCEPTUAL_ORIGINAL = "ade20k_resnet50dilated"
 
 
@@ -71,6 +75,7 @@ def build_datamodule(cfg: DictConfig):
         gt_threshold=float(loader.get("gt_threshold", 0.5)),
         pin_memory=cfg.trainer.accelerator != "cpu",
         drop_last=bool(cfg.trainer.get("drop_last", True)),
+        cache=bool(cfg.trainer.get("cache_decoded", False)),
     )
 
 
@@ -124,6 +129,7 @@ def build_module(cfg: DictConfig, protocol: str | None = None) -> tuple[L.Lightn
             LamaWeights.from_cfg(lama),
             epochs,
             val_metrics(cfg),
+            fused=bool(cfg.trainer.optimizer.get("fused", False)),
         )
         net = str(getattr(perceptual, "network", type(perceptual).__name__))
         tags["lama.perceptual"] = f"{net} (substitutes LaMa's {LAMA_PERCEPTUAL_ORIGINAL})"
@@ -154,7 +160,7 @@ def build_trainer(cfg: DictConfig, run: TrackedRun, ckpt_dir: Path, protocol: st
     return L.Trainer(
         accelerator=str(t.accelerator),
         devices=t.devices,
-        precision=t.precision,
+        precision=speed.resolve_precision(t.precision, str(t.accelerator)),
         max_epochs=int(t.max_epochs),
         accumulate_grad_batches=accumulate,
         gradient_clip_val=None if manual else t.gradient_clip_val,
@@ -170,6 +176,13 @@ def build_trainer(cfg: DictConfig, run: TrackedRun, ckpt_dir: Path, protocol: st
         enable_model_summary=False,
         num_sanity_val_steps=0,
     )
+
+
+def samples_seen(trainer: L.Trainer, batch_size: int) -> int:
+    """Training samples the fit went through, over all epochs and processes (restored on resume:
+    Lightning checkpoints its batch progress); full batches only (``drop_last``)."""
+    batches = trainer.fit_loop.epoch_loop.batch_progress.total.completed
+    return int(batches) * batch_size * int(trainer.world_size)
 
 
 def check_split_sizes(datamodule, cfg: DictConfig) -> None:
@@ -213,6 +226,7 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, Any]:
     from sensemap_bench.metrics.backbones import require_weights
 
     L.seed_everything(int(cfg.seed), workers=True, verbose=False)
+    threads = speed.apply_threads(cfg.trainer.get("threads"))
     protocol = protocol_of(cfg)
     require_weights(needed_backbones(cfg, protocol))
     ckpt_dir = checkpoint_folder(cfg, tracked)
@@ -227,6 +241,12 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, Any]:
     check_split_sizes(datamodule, cfg)
     module, tags = build_module(cfg, protocol)
     tags["checkpoint_dir"] = str(ckpt_dir)
+    precision = speed.resolve_precision(cfg.trainer.precision, str(cfg.trainer.accelerator))
+    channels_last = speed.resolve_channels_last(cfg.trainer.get("channels_last", False), precision)
+    if channels_last:
+        module.to(memory_format=torch.channels_last)
+    tags.update({"train.threads": str(threads), "train.precision": precision,
+                 "train.channels_last": str(channels_last)})
     if resume is not None:
         tags["resumed_from_epoch"] = str(resume.epoch)
         log.info("resuming from %s (epoch %d finished)", resume.path, resume.epoch)
@@ -235,6 +255,7 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, Any]:
 
     trainer = build_trainer(cfg, tracked, ckpt_dir, protocol)
     trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume.path) if resume else None)
+    tracked.log_metrics({SAMPLES_SEEN: float(samples_seen(trainer, int(cfg.trainer.batch_size)))})
 
     best = ckpt_dir / ck.BEST
     if not best.is_file():

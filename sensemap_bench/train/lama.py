@@ -97,8 +97,9 @@ class LamaModule(MapPredictionModule):
         weights: LamaWeights,
         max_epochs: int,
         val_metrics=None,
+        fused: bool = False,
     ) -> None:
-        optim = OptimSettings(lr=weights.lr_g, lr_late=weights.lr_g * 0.1)
+        optim = OptimSettings(lr=weights.lr_g, lr_late=weights.lr_g * 0.1, fused=fused)
         super().__init__(model, None, optim, max_epochs, val_metrics)
         self.discriminator = discriminator
         self.perceptual = perceptual
@@ -177,8 +178,9 @@ class LamaModule(MapPredictionModule):
 
     def configure_optimizers(self):
         max_epochs = self.max_epochs
-        g = OptimSettings(lr=self.w.lr_g, lr_late=self.w.lr_g * 0.1, betas=(0.9, 0.999))
-        d = OptimSettings(lr=self.w.lr_d, lr_late=self.w.lr_d * 0.1, betas=(0.9, 0.999))
+        fused = self.optim.fused
+        g = OptimSettings(lr=self.w.lr_g, lr_late=self.w.lr_g * 0.1, betas=(0.9, 0.999), fused=fused)
+        d = OptimSettings(lr=self.w.lr_d, lr_late=self.w.lr_d * 0.1, betas=(0.9, 0.999), fused=fused)
         opt_g, sched_g = make_adam(self.model.parameters(), g, max_epochs)
         opt_d, sched_d = make_adam(self.discriminator.parameters(), d, max_epochs)
         return [opt_g, opt_d], [sched_g, sched_d]

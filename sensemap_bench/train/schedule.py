@@ -18,6 +18,7 @@ class OptimSettings:
     switch_fraction: float = 0.5
     betas: tuple[float, float] = (0.9, 0.999)
     weight_decay: float = 0.0
+    fused: bool = False  # one fused Adam kernel (trainer.optimizer.fused; same update up to rounding)
 
     def __post_init__(self) -> None:
         if self.lr <= 0 or self.lr_late <= 0:
@@ -47,7 +48,8 @@ def lr_at_epoch(epoch: int, max_epochs: int, settings: OptimSettings) -> float:
 
 def make_adam(params, settings: OptimSettings, max_epochs: int):
     """Adam at ``settings.lr`` and an epoch-wise ``LambdaLR`` that drops to ``lr_late`` at the switch epoch."""
-    opt = torch.optim.Adam(params, lr=settings.lr, betas=settings.betas, weight_decay=settings.weight_decay)
+    opt = torch.optim.Adam(params, lr=settings.lr, betas=settings.betas, weight_decay=settings.weight_decay,
+                           **({"fused": True} if settings.fused else {}))
     ratio = settings.lr_late / settings.lr
     boundary = switch_epoch(max_epochs, settings.switch_fraction)
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda epoch: 1.0 if epoch < boundary else ratio)
