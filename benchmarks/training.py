@@ -1,22 +1,38 @@
-"""Training throughput per model on this machine, data loading included, and the paper's projected time.
+"""Training throughput per model and table loss: the tuned trainer against the plain fp32 eager one.
 
-    python benchmarks/training.py [--quick] [--models unet,sensemapnet] [--size 128] [--batch 8]
-                                  [--override model.base=16 ...]
+    python benchmarks/training.py [--quick] [--cases unet_mix,sensemapnet_mix] [--batch 8]
+                                  [--memory | --no-memory] [--override model.base=16 ...]
 
-For each model (its config as ``experiment=demo`` composes it; LaMa-Fourier with LaMa's protocol,
-the others with ``loss=mse``) two Lightning fits of the real training module are timed after warm-up:
+For each model with the loss of its table row (UNet and SenseMapNet with ``mse`` and ``mix``,
+SenseMapNetLarge with ``mix``, LaMa-Fourier with LaMa's protocol) at the demo's input size (128-px
+crops read at 64 px, as ``experiment=demo`` loads them), two Lightning fits of the real training
+module over PNGs on disk are timed in one interleaved run (``timing.interleaved``: the same warm-up
+and repeats, A B A B, so load from other processes hits both alike):
 
-* **with data**: the DataModule over PNGs on disk in the dataset layout (decode + collate, the
-  trainer preset's ``num_workers``): ``train_samples_per_s.<model>``;
-* **compute only**: the same module on one pre-decoded batch held in memory:
-  ``fwd_bwd_samples_per_s.<model>``; ``data_share.<model>`` = with-data / compute-only rate
-  (1.0 = the loader costs nothing; well below 1 = a loader bottleneck).
+* tuned: the trainer's defaults (``trainer.threads: auto``, ``precision: auto``, ``channels_last:
+  auto``, ``optimizer.fused: true``, ``cache_decoded: true``; see ``sensemap_bench/train/speed.py``):
+  ``train_samples_per_s.<model>_<loss>``;
+* reference, plain fp32 eager: every switch off (torch's default threads, ``32-true``, NCHW, foreach
+  Adam, a PNG decode per sample): ``train_samples_per_s_fp32_eager.<model>_<loss>``;
+* ``train_speedup.<model>_<loss>`` = their ratio (medians over the repeats);
+  ``train_speedup_same_threads.<model>_<loss>`` = the same pair with the plain path on the tuned
+  path's thread count (what the kernels and the loader alone give);
+* ``mfu.<model>_<loss>`` = FLOP/s achieved by the tuned path (FLOPs of one step counted with
+  ``torch.utils.flop_counter``) over the best matmul peak (fp32 or bf16) measured in the same run.
 
 ``paper_hours.<model>`` projects the paper's schedule (300 epochs over the 75 % training share of
-23,049 samples at 640×640) from a compute-only fit at 640×640 (batch 1); with ``--quick`` that rate is
-extrapolated from the demo size by the pixel ratio instead (marked in ``paper_rate_source``).
-Writes ``reports/bench/training.json``. Timings on a shared machine vary with its load: the load
-average at the start is recorded.
+23,049 samples at 640×640) with each model's own table loss, from its tuned demo-size rate
+extrapolated by pixels (``paper_rate_source``; one 640-px step takes minutes on this CPU).
+
+Memory (``--memory``, default on): peak RSS of one training step per model with its table loss, at
+the demo size and at 640 px, batch 1 and the trainer's batch, each in its own child process
+(``memory_mb.train.<model>_<loss>.<size>px_b<batch>.rss``, ``ru_maxrss``) plus the peak of live
+tensor storage counted by a dispatch-mode tracker (``.tensors``; torch has no CPU allocator
+statistics, ``torch.cuda.memory_stats`` is CUDA-only). Configurations whose step would take too long
+on this CPU run on the meta device: tensor peak only, RSS null with the reason.
+
+Writes ``reports/bench/training.json`` with ``sensemap_bench.hardware.cpu_summary()`` (CPU flags)
+and the load average at start and end.
 """
 
 from __future__ import annotations
@@ -24,29 +40,56 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import os
+import subprocess
 import sys
 import tempfile
 import time
 import warnings
+import weakref
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import lightning as L  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from hydra import compose, initialize_config_dir  # noqa: E402
-from torch.utils.data import DataLoader, Dataset  # noqa: E402
+from timing import interleaved, peak_rss_mb, settings  # noqa: E402
+from torch.utils.data import DataLoader  # noqa: E402
 
 from sensemap_bench.config import conf_dir  # noqa: E402
 from sensemap_bench.data import layout  # noqa: E402
 from sensemap_bench.data.datamodule import SenseMapDataset  # noqa: E402
+from sensemap_bench.hardware import cpu_summary  # noqa: E402
 from sensemap_bench.tasks.train import build_module  # noqa: E402
+from sensemap_bench.train import speed  # noqa: E402
+from sensemap_bench.train.module import split_batch, unknown_mask  # noqa: E402
 
-MODELS = ("unet", "sensemapnet", "sensemapnet_large", "lama_fourier")
+CASES = ("unet_mse", "unet_mix", "sensemapnet_mse", "sensemapnet_mix", "sensemapnet_large_mix", "lama_fourier_lama")
+#: each model's table loss (Tables 4-5: hybrid for the supervised models; LaMa its own protocol)
+TABLE_LOSS = {"unet": "mix", "sensemapnet": "mix", "sensemapnet_large": "mix", "lama_fourier": "lama"}
 PAPER = {"epochs": 300, "samples": 23049, "train_share": 0.75, "size": 640}
+PLAIN = ["trainer.threads=null", "trainer.precision=32-true", "trainer.channels_last=false",
+         "trainer.optimizer.fused=false", "trainer.cache_decoded=false"]
+DEFAULT_THREADS = torch.get_num_threads()
+DEMO_CROP, DEMO_SIZE = 128, 64  # experiment=demo: 128-px crops, loader.resize 64
+
+
+def split_case(case: str) -> tuple[str, str]:
+    model, loss = case.rsplit("_", 1)
+    return model, loss
+
+
+def model_cfg(model: str, loss: str, extra: list[str]):
+    overrides = ["experiment=demo", f"model={model}", "pretrained=false", *extra]
+    if loss != "lama":
+        overrides.append(f"loss={loss}")
+    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
+        return compose("config", overrides=overrides)
 
 
 def synthetic_dataset(root: Path, n: int, size: int, seed: int = 0) -> list[str]:
@@ -67,27 +110,11 @@ def synthetic_dataset(root: Path, n: int, size: int, seed: int = 0) -> list[str]
     return names
 
 
-class FixedBatch(Dataset):
-    """One decoded sample repeated: the loader does no work."""
-
-    def __init__(self, sample, n: int):
-        self.sample, self.n = sample, n
-
-    def __len__(self) -> int:
-        return self.n
-
-    def __getitem__(self, i):
-        return self.sample
-
-
 class Timer(L.Callback):
     """Wall time of the batches after ``warmup`` (from the start of batch ``warmup`` to the end of the last)."""
 
     def __init__(self, warmup: int):
-        self.warmup = warmup
-        self.t0 = None
-        self.t1 = None
-        self.batches = 0
+        self.warmup, self.t0, self.t1, self.batches = warmup, None, None, 0
 
     def on_train_batch_start(self, trainer, pl_module, batch, batch_idx):
         if batch_idx == self.warmup:
@@ -99,160 +126,278 @@ class Timer(L.Callback):
             self.batches += 1
 
 
-def model_cfg(model: str, extra: list[str]):
-    overrides = ["experiment=demo", f"model={model}", "loss=mse", "pretrained=false", *extra]
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        return compose("config", overrides=overrides)
+class TrainPath:
+    """One configured trainer path: each call is a Lightning fit of ``warm + batches`` batches over
+    the PNG dataset and records the samples/s of the timed batches."""
+
+    def __init__(self, cfg, root: Path, names: list[str], batch: int, batches: int, warm: int,
+                 threads: int | None = None):
+        t = cfg.trainer
+        torch.manual_seed(0)  # the same initial weights for every path
+        self.module, self.tags = build_module(cfg)
+        self.precision = speed.resolve_precision(t.precision)
+        if speed.resolve_channels_last(t.channels_last, self.precision):
+            self.module.to(memory_format=torch.channels_last)
+        self.threads = threads or speed.resolve_threads(t.threads) or DEFAULT_THREADS
+        data = SenseMapDataset(root, "train", names=names, resize=DEMO_SIZE, cache=bool(t.cache_decoded))
+        self.loader = DataLoader(data, batch_size=batch, shuffle=True, num_workers=int(t.num_workers),
+                                 drop_last=True, generator=torch.Generator().manual_seed(0))
+        self.batch, self.batches, self.warm = batch, batches, warm
+        self.deterministic = bool(t.deterministic)
+        self.rates: list[float] = []
+
+    def __call__(self) -> float:
+        torch.set_num_threads(self.threads)
+        timer = Timer(self.warm)
+        trainer = L.Trainer(
+            max_epochs=1, limit_train_batches=self.warm + self.batches, limit_val_batches=0, logger=False,
+            enable_checkpointing=False, enable_progress_bar=False, enable_model_summary=False,
+            callbacks=[timer], accelerator="cpu", devices=1, precision=self.precision,
+            deterministic=self.deterministic,
+        )  # fmt: skip
+        trainer.fit(self.module, self.loader)
+        torch.set_num_threads(DEFAULT_THREADS)
+        rate = timer.batches * self.batch / (timer.t1 - timer.t0)
+        self.rates.append(rate)
+        return rate
 
 
-def timed_fit(module, loader, batches: int, warmup: int, batch_size: int) -> float:
-    """Samples per second over ``batches`` timed batches of one epoch."""
-    timer = Timer(warmup)
-    trainer = L.Trainer(
-        max_epochs=1, limit_train_batches=warmup + batches, limit_val_batches=0, logger=False,
-        enable_checkpointing=False, enable_progress_bar=False, enable_model_summary=False,
-        callbacks=[timer], accelerator="cpu", devices=1,
-    )  # fmt: skip
-    trainer.fit(module, loader)
-    return timer.batches * batch_size / (timer.t1 - timer.t0)
+# ---- FLOPs and peak -------------------------------------------------------------------------------
+def step_flops(module, batch) -> float:
+    """FLOPs of one training step's forward and backward (optimiser excluded), by ``flop_counter``."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    x, y = split_batch(batch)
+    counter = FlopCounterMode(display=False)
+    with counter:
+        if hasattr(module, "discriminator"):  # LaMa: generator step, then discriminator step
+            mask = unknown_mask(x)
+            pred = torch.sigmoid(module.model(x))
+            rec = module.reconstruction(pred, y, mask)
+            fake_logits, fake_feats = module.discriminator(pred)
+            with torch.no_grad():
+                _, real_feats = module.discriminator(y)
+            loss = rec["recon"] + fake_logits.mean() + sum(f.mean() for f in fake_feats)
+            loss.backward()
+            real_in = y.detach().requires_grad_(True)
+            real_logits, _ = module.discriminator(real_in)
+            (grad,) = torch.autograd.grad(real_logits.sum(), real_in, create_graph=True)
+            fake_d, _ = module.discriminator(pred.detach())
+            (real_logits.mean() + grad.pow(2).mean() + fake_d.mean()).backward()
+        else:
+            module.criterion(module.model(x), y).backward()
+    module.zero_grad(set_to_none=True)
+    return float(counter.get_total_flops())
 
 
-def bench_model(
-    model: str,
-    names: list[str],
-    data_root: Path,
-    size: int,
-    batch: int,
-    batches: int,
-    workers: int,
-    paper: bool,
-    extra: list[str],
-) -> dict:
-    cfg = model_cfg(model, [f"trainer.batch_size={batch}", *extra])
+def matmul_peak(threads: int, size: int = 1024, repeats: int = 5) -> dict[str, float]:
+    """Best GFLOP/s of a square matmul in fp32 and bf16 on ``threads`` threads (the MFU denominator)."""
+    torch.set_num_threads(threads)
+    a = torch.randn(size, size)
+    fns = {str(dt).split(".")[-1]: (lambda x=a.to(dt): x @ x) for dt in (torch.float32, torch.bfloat16)}
+    t = interleaved(fns, repeats=repeats, warmup=1)
+    torch.set_num_threads(DEFAULT_THREADS)
+    return {k: 2 * size**3 / (v.best_ms / 1e3) / 1e9 for k, v in t.items()}
 
-    def fresh():  # the same initial weights for both fits: a trained module may run at another speed
-        torch.manual_seed(0)
-        return build_module(cfg)
 
-    module, tags = fresh()
-    params = sum(p.numel() for p in module.model.parameters())
-    warm = 2
-    n = (warm + batches) * batch
-    disk = SenseMapDataset(data_root, "train", names=names[:n], resize=None)
-    loader = DataLoader(
-        disk,
-        batch_size=batch,
-        shuffle=True,
-        num_workers=workers,
-        generator=torch.Generator().manual_seed(0),
-        persistent_workers=workers > 0,
-    )
-    with_data = timed_fit(module, loader, batches, warm, batch)
-    fixed = DataLoader(FixedBatch(disk[0], n), batch_size=batch)
-    compute = timed_fit(fresh()[0], fixed, batches, warm, batch)
-    out = {"params": params, "protocol": tags["protocol"], "with_data": with_data, "compute": compute}
-    pixel_ratio = (PAPER["size"] / size) ** 2
-    if paper:
-        torch.manual_seed(0)
-        big_cfg = ["trainer.batch_size=1", *extra] + (
-            [f"model.img_size={PAPER['size']}"] if "sensemapnet" in model else []
-        )
-        module, _ = build_module(model_cfg(model, big_cfg))
-        big = FixedBatch(
-            tuple(
-                torch.nn.functional.interpolate(t[None], size=PAPER["size"], mode="nearest")[0]
-                for t in disk[0]
-            ),
-            2,
-        )
-        out["paper_rate"] = timed_fit(module, DataLoader(big, batch_size=1), 1, 1, 1)
-        out["paper_rate_source"] = "measured_640_batch1"
-    else:
-        out["paper_rate"] = compute / pixel_ratio
-        out["paper_rate_source"] = f"extrapolated_from_{size}px_by_pixels"
-    train_samples = PAPER["samples"] * PAPER["train_share"]
-    out["paper_hours"] = PAPER["epochs"] * train_samples / out["paper_rate"] / 3600.0
+# ---- memory ---------------------------------------------------------------------------------------
+class LiveTensors(torch.utils._python_dispatch.TorchDispatchMode):
+    """Peak bytes of live tensor storages created during the mode (a CPU stand-in for the CUDA
+    allocator's ``max_memory_allocated``): each new storage is counted until it is freed."""
+
+    def __init__(self):
+        super().__init__()
+        self.live = 0
+        self.peak = 0
+        self._seen: set[int] = set()
+
+    def _track(self, t: torch.Tensor) -> None:
+        storage = t.untyped_storage()
+        key = storage.data_ptr() if t.device.type != "meta" else id(storage)
+        if key in self._seen:
+            return
+        nbytes = storage.nbytes()
+        self._seen.add(key)
+        self.live += nbytes
+        self.peak = max(self.peak, self.live)
+
+        def free(key=key, nbytes=nbytes):
+            self._seen.discard(key)
+            self.live -= nbytes
+
+        weakref.finalize(storage, free)
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+        out = func(*args, **(kwargs or {}))
+        for t in out if isinstance(out, (tuple, list)) else (out,):
+            if isinstance(t, torch.Tensor):
+                self._track(t)
+        return out
+
+
+def memory_child(case: str, size: int, batch: int, meta: bool) -> dict:
+    """One tuned training step (forward, backward, optimiser; LaMa: its generator step) at
+    ``size``/``batch``: peak RSS and the live-tensor peak. On ``meta``: no compute, tensor peak only."""
+    model, loss = split_case(case)
+    extra = [f"model.img_size={size}"] if "sensemapnet" in model else []
+    cfg = model_cfg(model, loss, extra)
+    speed.apply_threads(cfg.trainer.threads)
+    device = torch.device("meta" if meta else "cpu")
+    torch.manual_seed(0)
+    module, _ = build_module(cfg)
+    module.to(device)
+    x = torch.zeros(batch, 3, size, size, device=device)
+    if not meta:
+        x[:, 1] = 1.0
+        x[:, :, : size // 2] = 0.0
+        x[:, 0, : size // 2] = 1.0
+    y = (torch.rand(batch, 1, size, size) > 0.7).float().to(device)
+    params = [p for p in module.parameters() if p.requires_grad]
+    opt = torch.optim.Adam(params, lr=1e-3, fused=bool(cfg.trainer.optimizer.fused) and not meta)
+    rss0 = peak_rss_mb()
+    tracker = LiveTensors()
+    with tracker:
+        xx, yy = split_batch((x, y))
+        if hasattr(module, "discriminator"):
+            pred = torch.sigmoid(module.model(xx))
+            rec = module.reconstruction(pred, yy, unknown_mask(xx))
+            fake_logits, fake_feats = module.discriminator(pred)
+            (rec["recon"] + fake_logits.mean() + sum(f.mean() for f in fake_feats)).backward()
+        else:
+            module.criterion(module.model(xx), yy).backward()
+        if not meta:
+            opt.step()
+    return {"rss": None if meta else round(peak_rss_mb(), 1), "rss_before_step": None if meta else round(rss0, 1),
+            "tensors": round(tracker.peak / 2**20, 1), "device": device.type}
+
+
+def measure_memory(cases: list[str], batch: int, meta_640: bool, timeout: int) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for case in cases:
+        for size in (DEMO_SIZE, PAPER["size"]):
+            for b in (1, batch):
+                meta = size == PAPER["size"] and meta_640
+                key = f"memory_mb.train.{case}.{size}px_b{b}"
+                cmd = [sys.executable, __file__, "--memory-child", f"{case},{size},{b},{int(meta)}"]
+                try:
+                    res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=True)
+                    vals = json.loads(res.stdout.strip().splitlines()[-1])
+                except (subprocess.SubprocessError, ValueError, IndexError) as exc:
+                    out[f"{key}.error"] = f"{type(exc).__name__}: {str(exc)[:200]}"
+                    continue
+                out[f"{key}.rss"] = vals["rss"]
+                out[f"{key}.tensors"] = vals["tensors"]
+                if meta:
+                    out[f"{key}.rss_note"] = ("not run: one step at 640 px takes minutes here; tensor peak "
+                                              "counted on the meta device")
+                print(f"  {key}: rss {vals['rss']} MiB, tensors {vals['tensors']} MiB ({vals['device']})",
+                      flush=True)
     return out
+
+
+# ---- main -----------------------------------------------------------------------------------------
+def paper_hours(rate_640: float) -> float:
+    return PAPER["epochs"] * PAPER["samples"] * PAPER["train_share"] / rate_640 / 3600.0
+
+
+def bench_case(case: str, root: Path, names: list[str], batch: int, batches: int, repeats: int,
+               extra: list[str]) -> dict:
+    model, loss = split_case(case)
+    tuned_cfg = model_cfg(model, loss, [f"trainer.batch_size={batch}", *extra])
+    plain_cfg = model_cfg(model, loss, [f"trainer.batch_size={batch}", *PLAIN, *extra])
+    tuned = TrainPath(tuned_cfg, root, names, batch, batches, warm=1)
+    plain = TrainPath(plain_cfg, root, names, batch, batches, warm=1)
+    same = TrainPath(plain_cfg, root, names, batch, batches, warm=1, threads=tuned.threads)
+    fns = {"tuned": tuned, "plain": plain} if tuned.threads == plain.threads else {
+        "tuned": tuned, "plain": plain, "plain_same_threads": same}
+    timings = interleaved(fns, repeats=repeats, warmup=1)
+    med = {k: float(np.median(f.rates[1:])) for k, f in fns.items()}  # [0] is the warm-up call
+    x, y = next(iter(tuned.loader))
+    flops = step_flops(tuned.module, (x, y)) / x.shape[0]
+    return {"tuned": med["tuned"], "plain": med["plain"], "same": med.get("plain_same_threads", med["plain"]),
+            "threads": tuned.threads, "plain_threads": plain.threads, "precision": tuned.precision,
+            "flops_per_sample": flops, "params": sum(p.numel() for p in tuned.module.model.parameters()),
+            "protocol": tuned.tags["protocol"], "settings": settings(timings)}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument(
-        "--quick", action="store_true", help="few batches, paper rate extrapolated (about a minute)"
-    )
-    ap.add_argument("--models", default=",".join(MODELS))
-    ap.add_argument("--size", type=int, default=128, help="demo crop side (2L at demo scale)")
-    ap.add_argument("--batch", type=int, default=None, help="batch size (default 8; 4 with --quick)")
-    ap.add_argument(
-        "--override",
-        action="append",
-        default=[],
-        help="extra Hydra override for every model, e.g. model.base=16 (repeatable)",
-    )
-    ap.add_argument("--workers", type=int, default=None, help="DataLoader workers (default: trainer preset)")
+    ap.add_argument("--quick", action="store_true", help="2 repeats of 1 timed batch, paper rate by pixels")
+    ap.add_argument("--cases", default=",".join(CASES))
+    ap.add_argument("--batch", type=int, default=None, help="batch size (default: the demo trainer's, 8)")
+    ap.add_argument("--memory", action=argparse.BooleanOptionalAction, default=True)
+    ap.add_argument("--override", action="append", default=[], help="extra Hydra override (repeatable)")
     ap.add_argument("--out", default=str(ROOT / "reports" / "bench" / "training.json"))
+    ap.add_argument("--memory-child", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     logging.basicConfig(level=logging.WARNING)
     for name in ("lightning", "lightning.pytorch", "lightning.fabric"):
         logging.getLogger(name).setLevel(logging.ERROR)
     warnings.filterwarnings("ignore")
-    models = [m for m in args.models.split(",") if m]
-    workers = args.workers if args.workers is not None else int(model_cfg(models[0], []).trainer.num_workers)
-    batches = 3 if args.quick else 10
-    args.batch = args.batch or (4 if args.quick else 8)
-    load = os.getloadavg()[0]
+    if args.memory_child:
+        case, size, b, meta = args.memory_child.split(",")
+        print(json.dumps(memory_child(case, int(size), int(b), bool(int(meta)))))
+        return
+    cases = [c for c in args.cases.split(",") if c]
+    batch = args.batch or int(model_cfg("sensemapnet", "mse", []).trainer.batch_size)
+    batches, repeats = (1, 2) if args.quick else (3, 4)
+    load_start = os.getloadavg()
+    hw_start = cpu_summary()
     results = {}
     with tempfile.TemporaryDirectory(prefix="bench-training-") as tmp:
-        names = synthetic_dataset(Path(tmp), (2 + batches) * args.batch, args.size)
-        for model in models:
+        names = synthetic_dataset(Path(tmp), (1 + batches) * batch, DEMO_CROP)
+        for case in cases:
             t0 = time.perf_counter()
-            results[model] = bench_model(
-                model,
-                names,
-                Path(tmp),
-                args.size,
-                args.batch,
-                batches,
-                workers,
-                paper=not args.quick,
-                extra=args.override,
-            )
-            results[model]["seconds"] = time.perf_counter() - t0
-
+            results[case] = bench_case(case, Path(tmp), names, batch, batches, repeats, args.override)
+            results[case]["seconds"] = time.perf_counter() - t0
+            r = results[case]
+            print(f"{case:<24} tuned {r['tuned']:7.2f}/s  plain {r['plain']:7.2f}/s  x{r['tuned'] / r['plain']:.2f}"
+                  f"  (same threads x{r['tuned'] / r['same']:.2f}; {r['threads']} vs {r['plain_threads']} threads, "
+                  f"load {os.getloadavg()[0]:.1f}, {r['seconds']:.0f} s)", flush=True)
+    threads = results[cases[0]]["threads"] if cases else DEFAULT_THREADS
+    peak = matmul_peak(threads)
+    best_peak = max(peak.values())
     flat: dict[str, object] = {
-        "size": args.size, "batch": args.batch, "num_workers": workers, "timed_batches": batches,
-        "threads": torch.get_num_threads(), "load_avg_at_start": round(load, 2), "device": "cpu",
-        "overrides": " ".join(args.override),
+        "input_size": DEMO_SIZE, "crop_size": DEMO_CROP, "batch": batch, "timed_batches_per_fit": batches,
+        "fits_per_path": repeats, "device": "cpu", "overrides": " ".join(args.override),
+        "reference_kind": "plain_fp32_eager_lightning_fit (trainer switches off, torch default threads)",
+        "load_avg_at_start": [round(v, 2) for v in load_start], "hardware": hw_start,
+        "matmul_peak_gflops.fp32": round(peak["float32"], 1), "matmul_peak_gflops.bf16": round(peak["bfloat16"], 1),
+        "matmul_peak_threads": threads,
     }  # fmt: skip
-    header = (
-        f"{'model':<18}{'params M':>9}{'train/s':>9}{'fwd+bwd/s':>11}{'share':>7}{'paper h':>10}  protocol"
-    )
-    print(
-        f"training throughput at {args.size}×{args.size}, batch {args.batch}, {workers} workers, "
-        f"{torch.get_num_threads()} threads, load {load:.1f}"
-    )
-    print(header)
-    for model, r in results.items():
-        share = r["with_data"] / r["compute"]
-        flat[f"train_samples_per_s.{model}"] = round(r["with_data"], 3)
-        flat[f"fwd_bwd_samples_per_s.{model}"] = round(r["compute"], 3)
-        flat[f"data_share.{model}"] = round(share, 3)
-        flat[f"paper_samples_per_s.{model}"] = round(r["paper_rate"], 4)
-        flat[f"paper_hours.{model}"] = round(r["paper_hours"], 1)
-        flat[f"paper_rate_source.{model}"] = r["paper_rate_source"]
+    for case, r in results.items():
+        model, loss = split_case(case)
+        flat[f"train_samples_per_s.{case}"] = round(r["tuned"], 3)
+        flat[f"train_samples_per_s_fp32_eager.{case}"] = round(r["plain"], 3)
+        flat[f"train_speedup.{case}"] = round(r["tuned"] / r["plain"], 3)
+        flat[f"train_speedup_same_threads.{case}"] = round(r["tuned"] / r["same"], 3)
+        flat[f"threads.{case}"] = {"tuned": r["threads"], "fp32_eager": r["plain_threads"]}
+        flat[f"precision.{case}"] = r["precision"]
+        flat[f"gflop_per_sample.{case}"] = round(r["flops_per_sample"] / 1e9, 3)
+        flat[f"mfu.{case}"] = round(r["flops_per_sample"] * r["tuned"] / 1e9 / best_peak, 4)
         flat[f"params.{model}"] = r["params"]
-        print(
-            f"{model:<18}{r['params'] / 1e6:>9.2f}{r['with_data']:>9.2f}{r['compute']:>11.2f}{share:>7.2f}"
-            f"{r['paper_hours']:>10.0f}  {r['protocol']}"
-        )
+        flat[f"repeats.{case}"] = r["settings"]["repeats"]
+        flat[f"warmup.{case}"] = r["settings"]["warmup"]
+        if TABLE_LOSS[model] == loss:
+            rate_640 = r["tuned"] / (PAPER["size"] / DEMO_SIZE) ** 2
+            flat[f"paper_samples_per_s.{model}"] = round(rate_640, 5)
+            flat[f"paper_hours.{model}"] = round(paper_hours(rate_640), 1)
+            flat[f"paper_rate_source.{model}"] = f"tuned_{case}_at_{DEMO_SIZE}px_extrapolated_by_pixels"
+    if args.memory:
+        flat.update(measure_memory(cases, batch, meta_640=True, timeout=900))
+    flat["load_avg_at_end"] = [round(v, 2) for v in os.getloadavg()]
     flat["note"] = (
-        "CPU only (no GPU lent to this task). paper_hours = 300 epochs x 17,287 training samples at 640x640 "
-        "on this machine, validation excluded."
+        "CPU only. Both paths in one interleaved run (timing.interleaved); medians over the fits after the "
+        "warm-up fit. paper_hours = 300 epochs x 17,287 training samples at 640x640, validation excluded."
     )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(flat, indent=2, sort_keys=True) + "\n")
+    tmp = out.with_suffix(".tmp")
+    tmp.write_text(json.dumps(flat, indent=2, sort_keys=True) + "\n")
+    os.replace(tmp, out)
     print(f"wrote {out}")
+    if not math.isfinite(best_peak):
+        sys.exit(1)
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
 Layout written (atomically: a temporary folder renamed into place, so a crashed build never leaves a
 half-old, half-new report)::
 
-    reports/<study>/report.md  report.html  report.tex  cells.csv
+    reports/<study>/report.md  report.html  report.tex  cells.csv  claims.json
                     tables/<table>.csv  tables/<table>.tex
                     figures/fig7_coverage.{png,svg}  figures/qualitative_*.png
 """
@@ -11,6 +11,7 @@ half-old, half-new report)::
 from __future__ import annotations
 
 import dataclasses
+import json
 import logging
 import re
 import shutil
@@ -21,7 +22,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from sensemap_bench.report import figures, paper, query, render, schema
+from sensemap_bench.report import claims, figures, paper, query, render, schema
 from sensemap_bench.report.tables import (
     DEFAULT_UI_BASE,
     TableResult,
@@ -44,6 +45,9 @@ class ReportSettings:
     paper_values: Path | None = None
     qualitative: bool = True
     max_images: int = 8
+    #: input side at which the claims' "lightweight" latency of the four models is measured in this
+    #: run (None: not measured, that claim is not judged)
+    claims_latency_px: int | None = None
 
     @property
     def out_dir(self) -> Path:
@@ -141,6 +145,26 @@ def stats_tables(frame: pd.DataFrame, settings: ReportSettings, work: Path) -> l
     return build_stats_tables(None, None, settings.study, settings.ui_base, tuple(skipped))
 
 
+SAMPLES_SEEN = "train/samples_seen"  # logged by tasks/train.py
+
+
+def samples_seen(tables: dict[str, TableResult], frame: pd.DataFrame) -> list[tuple[str, str, float | None]]:
+    """(row label, run id, training samples seen) for each model row of Tables 4-5 with a run."""
+    out, seen = [], set()
+    col = f"metrics.{SAMPLES_SEEN}"
+    for spec in (schema.TABLE4, schema.TABLE5):
+        for r in tables[spec.id].rows:
+            if r.run is None or r.run.run_id in seen:
+                continue
+            seen.add(r.run.run_id)
+            value = None
+            if col in frame:
+                match = frame.loc[frame["run_id"] == r.run.run_id, col]
+                value = None if match.empty or pd.isna(match.iloc[0]) else float(match.iloc[0])
+            out.append((r.row.label, r.run.run_id, value))
+    return out
+
+
 def build_report(settings: ReportSettings, frame: pd.DataFrame | None = None) -> tuple[render.Report, Path]:
     """Query, tabulate, draw and write the report; returns it and the folder it was written to."""
     values = paper.load(settings.paper_values)
@@ -150,6 +174,8 @@ def build_report(settings: ReportSettings, frame: pd.DataFrame | None = None) ->
                for spec in schema.TABLES}
     t6 = results[schema.TABLE6.id]
     results[schema.TABLE6.id] = dataclasses.replace(t6, notes=exploration_notes(t6))
+    latency = claims.measure_latency(settings.claims_latency_px) if settings.claims_latency_px else None
+    judged = claims.judge(results, frame, latency)
     settings.reports_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=settings.reports_dir, prefix=f".{settings.study}.") as tmp:
         work = Path(tmp)
@@ -178,6 +204,8 @@ def build_report(settings: ReportSettings, frame: pd.DataFrame | None = None) ->
             tables=(*dataset, *results.values()),
             figures=[f for f in figs if f is not None],
             warnings=warnings,
+            claims=judged,
+            samples_seen=samples_seen(results, frame),
         )
         write(report, work / "out")
         report.figures = [relocate(f, work / "out", settings.out_dir) for f in report.figures]
@@ -205,6 +233,10 @@ def write(report: render.Report, out: Path) -> None:
     (out / "report.html").write_text(render.to_html(report))
     (out / "report.tex").write_text("\n".join(render.latex_table(t) for t in report.tables))
     (out / "cells.csv").write_text(render.to_csv(report.tables))
+    (out / "claims.json").write_text(json.dumps({"study": report.study, "generated": report.generated,
+                                                 "summary": claims.summary(report.claims),
+                                                 "claims": [c.to_json() for c in report.claims]},
+                                                indent=2, ensure_ascii=False) + "\n")
     for t in report.tables:
         (out / "tables" / f"{t.spec.id}.csv").write_text(render.to_csv([t]))
         (out / "tables" / f"{t.spec.id}.tex").write_text(render.latex_table(t))

@@ -342,3 +342,36 @@ def judge(tables: Mapping[str, TableResult], frame: pd.DataFrame, latency: Laten
 def summary(claims: list[Claim]) -> dict[str, int]:
     return {"holds": sum(c.holds is True for c in claims), "fails": sum(c.holds is False for c in claims),
             "not_judged": sum(c.holds is None for c in claims), "total": len(claims)}
+
+
+def measure_latency(size: int, repeats: int = 7, warmup: int = 2, models=tuple(LATENCY_MODELS)) -> Latency:
+    """Single-map forward latency of the four Table 5 models, built from ``conf/model`` with seeded
+    weights (latency does not depend on the weights), interleaved A B C D per round so load from
+    other processes hits all alike; the median per model, in ms."""
+    import statistics
+    import time
+
+    import torch
+    from omegaconf import OmegaConf
+
+    from sensemap_bench.config import conf_dir
+    from sensemap_bench.models import build_model
+
+    nets = {}
+    for name in models:
+        torch.manual_seed(0)
+        nets[name] = build_model(OmegaConf.load(conf_dir() / "model" / f"{name}.yaml")).eval()
+    x = torch.zeros(1, 3, size, size)
+    x[:, 1] = 1.0  # all unknown: a valid one-hot input
+    times: dict[str, list[float]] = {n: [] for n in nets}
+    with torch.inference_mode():
+        for n, net in nets.items():
+            for _ in range(warmup):
+                net(x)
+        for _ in range(repeats):
+            for n, net in nets.items():
+                t0 = time.perf_counter()
+                net(x)
+                times[n].append((time.perf_counter() - t0) * 1e3)
+    return Latency({n: statistics.median(v) for n, v in times.items()}, size, repeats,
+                   f"median of {repeats} interleaved fp32 eager forwards, {torch.get_num_threads()} threads")

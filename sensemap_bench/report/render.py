@@ -43,6 +43,8 @@ class Report:
     tables: tuple[TableResult, ...]
     figures: list[Figure] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    claims: list = field(default_factory=list)  # report.claims.Claim, judged from the tables
+    samples_seen: list[tuple[str, str, float | None]] = field(default_factory=list)  # (row, run id, n)
 
     def table(self, table_id: str) -> TableResult:
         for t in self.tables:
@@ -158,11 +160,42 @@ def markdown_table(t: TableResult) -> str:
     return "\n".join(lines)
 
 
+HOLDS_TEXT = {True: "yes", False: "no", None: "not judged"}
+
+
+def samples_text(report: Report) -> str:
+    """The training budget per model: samples seen by each Table 4/5 run."""
+    parts = [f"{label} {MISSING if n is None else f'{n:,.0f}'}" for label, _, n in report.samples_seen]
+    return "Training samples seen per model: " + ("; ".join(parts) if parts else "no training runs") + "."
+
+
+def claim_cells(c) -> list[str]:
+    why = c.reason + (f" [{c.n}]" if c.n and c.n not in c.reason else "")
+    return [c.statement, c.paper, c.ours, c.rule, HOLDS_TEXT[c.holds], why]
+
+
+CLAIM_HEAD = ["Claim", "Paper", "Ours", "Rule", "Holds", "Why"]
+
+
+def markdown_claims(report: Report) -> list[str]:
+    lines = ["## Claims", ""]
+    if not report.claims:
+        return lines + ["No claims judged.", ""]
+    lines += ["| " + " | ".join(CLAIM_HEAD) + " |", "|" + "---|" * len(CLAIM_HEAD)]
+    lines += ["| " + " | ".join(md_escape(x) for x in claim_cells(c)) + " |" for c in report.claims]
+    held = sum(c.holds is True for c in report.claims)
+    failed = sum(c.holds is False for c in report.claims)
+    return lines + ["", f"*{held} hold, {failed} fail, {len(report.claims) - held - failed} not judged "
+                        "(claims.json has every figure, count and 95% interval).*", ""]
+
+
 def to_markdown(report: Report, image_dir: str = "figures") -> str:
     out = [f"# SenseMap benchmark report: study `{report.study}`", "",
            f"Generated {report.generated} from `{report.tracking_uri}`. Paper: {report.paper_source}.", "",
+           samples_text(report), "",
            ("Legend: `—` no usable run (see *Missing runs*), `n/a` paper value not available to us, "
             f"`{DAGGER}` uncalibrated (random backbones)."), ""]
+    out += markdown_claims(report)
     for t in report.tables:
         out += [f"## {t.spec.title}", "", markdown_table(t), ""]
         if t.spec.caption:
@@ -252,6 +285,15 @@ def to_html(report: Report) -> str:
              f"Paper: {e(report.paper_source)}.</p>"),
             ("<p>Legend: <b>—</b> no usable run (see <i>Missing runs</i>); <b>n/a</b> paper value not "
              f"available to us; <span class='badge'>{DAGGER}</span> uncalibrated (random backbones).</p>")]
+    body.insert(2, f"<p>{e(samples_text(report))}</p>")
+    body.append("<h2 id='claims'>Claims</h2>")
+    if report.claims:
+        rows = "".join("<tr>" + "".join(f"<td class='lbl'>{e(x)}</td>" for x in claim_cells(c)) + "</tr>"
+                       for c in report.claims)
+        body.append("<div class='scroll'><table><tr>" + "".join(f"<th class='lbl'>{h}</th>" for h in CLAIM_HEAD)
+                    + f"</tr>{rows}</table></div>")
+    else:
+        body.append("<p>No claims judged.</p>")
     for t in report.tables:
         body.append(f"<h2 id='{e(t.spec.id)}'>{e(t.spec.title)}</h2>")
         body.append(f"<div class='scroll'>{html_table(t)}</div>")

@@ -50,6 +50,8 @@ def run(cfg: DictConfig, tracked_run: TrackedRun) -> dict[str, Path]:
             paper_values=Path(cfg.task.paper_values) if cfg.task.get("paper_values") else None,
             qualitative=bool(cfg.task.get("qualitative", True)),
             max_images=int(cfg.task.get("max_images", 8)),
+            claims_latency_px=(int(cfg.task.get("claims_latency_px") or 640)
+                               if cfg.task.get("claims_latency", True) else None),
         )
         report, out_dir = build_report(settings)
         tracked_run.log_artifacts(out_dir, f"report/{study}")
