@@ -40,7 +40,6 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import math
 import os
 import subprocess
 import sys
@@ -301,7 +300,7 @@ def paper_hours(rate_640: float) -> float:
 
 
 def bench_case(case: str, root: Path, names: list[str], batch: int, batches: int, repeats: int,
-               extra: list[str]) -> dict:
+               warm_fits: int, extra: list[str]) -> dict:
     model, loss = split_case(case)
     tuned_cfg = model_cfg(model, loss, [f"trainer.batch_size={batch}", *extra])
     plain_cfg = model_cfg(model, loss, [f"trainer.batch_size={batch}", *PLAIN, *extra])
@@ -310,8 +309,8 @@ def bench_case(case: str, root: Path, names: list[str], batch: int, batches: int
     same = TrainPath(plain_cfg, root, names, batch, batches, warm=1, threads=tuned.threads)
     fns = {"tuned": tuned, "plain": plain} if tuned.threads == plain.threads else {
         "tuned": tuned, "plain": plain, "plain_same_threads": same}
-    timings = interleaved(fns, repeats=repeats, warmup=1)
-    med = {k: float(np.median(f.rates[1:])) for k, f in fns.items()}  # [0] is the warm-up call
+    timings = interleaved(fns, repeats=repeats, warmup=warm_fits)  # every fit also has 1 untimed batch
+    med = {k: float(np.median(f.rates[warm_fits:])) for k, f in fns.items()}
     x, y = next(iter(tuned.loader))
     flops = step_flops(tuned.module, (x, y)) / x.shape[0]
     return {"tuned": med["tuned"], "plain": med["plain"], "same": med.get("plain_same_threads", med["plain"]),
@@ -322,7 +321,8 @@ def bench_case(case: str, root: Path, names: list[str], batch: int, batches: int
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="2 repeats of 1 timed batch, paper rate by pixels")
+    ap.add_argument("--quick", action="store_true",
+                    help="2 interleaved fits per path of 1 untimed + 1 timed batch (else 1 warm-up + 4 fits of 1 + 3)")
     ap.add_argument("--cases", default=",".join(CASES))
     ap.add_argument("--batch", type=int, default=None, help="batch size (default: the demo trainer's, 8)")
     ap.add_argument("--memory", action=argparse.BooleanOptionalAction, default=True)
@@ -340,64 +340,69 @@ def main() -> None:
         return
     cases = [c for c in args.cases.split(",") if c]
     batch = args.batch or int(model_cfg("sensemapnet", "mse", []).trainer.batch_size)
-    batches, repeats = (1, 2) if args.quick else (3, 4)
+    batches, repeats, warm_fits = (1, 2, 0) if args.quick else (3, 4, 1)
     load_start = os.getloadavg()
-    hw_start = cpu_summary()
-    results = {}
-    with tempfile.TemporaryDirectory(prefix="bench-training-") as tmp:
-        names = synthetic_dataset(Path(tmp), (1 + batches) * batch, DEMO_CROP)
-        for case in cases:
-            t0 = time.perf_counter()
-            results[case] = bench_case(case, Path(tmp), names, batch, batches, repeats, args.override)
-            results[case]["seconds"] = time.perf_counter() - t0
-            r = results[case]
-            print(f"{case:<24} tuned {r['tuned']:7.2f}/s  plain {r['plain']:7.2f}/s  x{r['tuned'] / r['plain']:.2f}"
-                  f"  (same threads x{r['tuned'] / r['same']:.2f}; {r['threads']} vs {r['plain_threads']} threads, "
-                  f"load {os.getloadavg()[0]:.1f}, {r['seconds']:.0f} s)", flush=True)
-    threads = results[cases[0]]["threads"] if cases else DEFAULT_THREADS
+    threads = speed.resolve_threads(model_cfg("sensemapnet", "mse", []).trainer.threads) or DEFAULT_THREADS
     peak = matmul_peak(threads)
     best_peak = max(peak.values())
     flat: dict[str, object] = {
         "input_size": DEMO_SIZE, "crop_size": DEMO_CROP, "batch": batch, "timed_batches_per_fit": batches,
-        "fits_per_path": repeats, "device": "cpu", "overrides": " ".join(args.override),
+        "fits_per_path": repeats, "warmup_fits_per_path": warm_fits, "untimed_batches_per_fit": 1,
+        "device": "cpu", "overrides": " ".join(args.override),
         "reference_kind": "plain_fp32_eager_lightning_fit (trainer switches off, torch default threads)",
-        "load_avg_at_start": [round(v, 2) for v in load_start], "hardware": hw_start,
+        "load_avg_at_start": [round(v, 2) for v in load_start], "hardware": cpu_summary(),
         "matmul_peak_gflops.fp32": round(peak["float32"], 1), "matmul_peak_gflops.bf16": round(peak["bfloat16"], 1),
         "matmul_peak_threads": threads,
+        "note": ("CPU only. Both paths in one interleaved run (timing.interleaved); medians over the timed fits. "
+                 "paper_hours = 300 epochs x 17,287 training samples at 640x640, validation excluded."),
     }  # fmt: skip
-    for case, r in results.items():
-        model, loss = split_case(case)
-        flat[f"train_samples_per_s.{case}"] = round(r["tuned"], 3)
-        flat[f"train_samples_per_s_fp32_eager.{case}"] = round(r["plain"], 3)
-        flat[f"train_speedup.{case}"] = round(r["tuned"] / r["plain"], 3)
-        flat[f"train_speedup_same_threads.{case}"] = round(r["tuned"] / r["same"], 3)
-        flat[f"threads.{case}"] = {"tuned": r["threads"], "fp32_eager": r["plain_threads"]}
-        flat[f"precision.{case}"] = r["precision"]
-        flat[f"gflop_per_sample.{case}"] = round(r["flops_per_sample"] / 1e9, 3)
-        flat[f"mfu.{case}"] = round(r["flops_per_sample"] * r["tuned"] / 1e9 / best_peak, 4)
-        flat[f"params.{model}"] = r["params"]
-        flat[f"repeats.{case}"] = r["settings"]["repeats"]
-        flat[f"warmup.{case}"] = r["settings"]["warmup"]
-        if TABLE_LOSS[model] == loss:
-            rate_640 = r["tuned"] / (PAPER["size"] / DEMO_SIZE) ** 2
-            flat[f"paper_samples_per_s.{model}"] = round(rate_640, 5)
-            flat[f"paper_hours.{model}"] = round(paper_hours(rate_640), 1)
-            flat[f"paper_rate_source.{model}"] = f"tuned_{case}_at_{DEMO_SIZE}px_extrapolated_by_pixels"
+    out = Path(args.out)
+    with tempfile.TemporaryDirectory(prefix="bench-training-") as tmp:
+        names = synthetic_dataset(Path(tmp), (1 + batches) * batch, DEMO_CROP)
+        for case in cases:
+            t0 = time.perf_counter()
+            r = bench_case(case, Path(tmp), names, batch, batches, repeats, warm_fits, args.override)
+            print(f"{case:<24} tuned {r['tuned']:7.2f}/s  plain {r['plain']:7.2f}/s  x{r['tuned'] / r['plain']:.2f}"
+                  f"  (same threads x{r['tuned'] / r['same']:.2f}; {r['threads']} vs {r['plain_threads']} threads, "
+                  f"load {os.getloadavg()[0]:.1f}, {time.perf_counter() - t0:.0f} s)", flush=True)
+            flat.update(case_keys(case, r, best_peak))
+            flat[f"seconds.{case}"] = round(time.perf_counter() - t0, 1)
+            write_json(out, flat)  # after every case: a long run stopped early keeps what it measured
     if args.memory:
         flat.update(measure_memory(cases, batch, meta_640=True, timeout=900))
-    flat["load_avg_at_end"] = [round(v, 2) for v in os.getloadavg()]
-    flat["note"] = (
-        "CPU only. Both paths in one interleaved run (timing.interleaved); medians over the fits after the "
-        "warm-up fit. paper_hours = 300 epochs x 17,287 training samples at 640x640, validation excluded."
-    )
-    out = Path(args.out)
+    write_json(out, flat)
+    print(f"wrote {out}")
+
+
+def case_keys(case: str, r: dict, best_peak: float) -> dict[str, object]:
+    model, loss = split_case(case)
+    flat: dict[str, object] = {
+        f"train_samples_per_s.{case}": round(r["tuned"], 3),
+        f"train_samples_per_s_fp32_eager.{case}": round(r["plain"], 3),
+        f"train_speedup.{case}": round(r["tuned"] / r["plain"], 3),
+        f"train_speedup_same_threads.{case}": round(r["tuned"] / r["same"], 3),
+        f"threads.{case}": {"tuned": r["threads"], "fp32_eager": r["plain_threads"]},
+        f"precision.{case}": r["precision"],
+        f"gflop_per_sample.{case}": round(r["flops_per_sample"] / 1e9, 3),
+        f"mfu.{case}": round(r["flops_per_sample"] * r["tuned"] / 1e9 / best_peak, 4),
+        f"params.{model}": r["params"],
+        f"repeats.{case}": r["settings"]["repeats"],
+        f"warmup.{case}": r["settings"]["warmup"],
+    }
+    if TABLE_LOSS[model] == loss:
+        rate_640 = r["tuned"] / (PAPER["size"] / DEMO_SIZE) ** 2
+        flat[f"paper_samples_per_s.{model}"] = round(rate_640, 5)
+        flat[f"paper_hours.{model}"] = round(paper_hours(rate_640), 1)
+        flat[f"paper_rate_source.{model}"] = f"tuned_{case}_at_{DEMO_SIZE}px_extrapolated_by_pixels"
+    return flat
+
+
+def write_json(out: Path, flat: dict) -> None:
+    flat = {**flat, "load_avg_at_end": [round(v, 2) for v in os.getloadavg()]}
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".tmp")
     tmp.write_text(json.dumps(flat, indent=2, sort_keys=True) + "\n")
     os.replace(tmp, out)
-    print(f"wrote {out}")
-    if not math.isfinite(best_peak):
-        sys.exit(1)
 
 
 if __name__ == "__main__":
