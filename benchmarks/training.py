@@ -328,6 +328,10 @@ def main() -> None:
     ap.add_argument("--memory", action=argparse.BooleanOptionalAction, default=True)
     ap.add_argument("--override", action="append", default=[], help="extra Hydra override (repeatable)")
     ap.add_argument("--out", default=str(ROOT / "reports" / "bench" / "training.json"))
+    ap.add_argument("--repeats", type=int, default=None, help="timed fits per path (default 2 quick, 4 full)")
+    ap.add_argument("--merge", action="store_true", help="keep the other cases' keys of an existing --out JSON")
+    ap.add_argument("--memory-only", action="store_true",
+                    help="only the memory figures, merged into an existing --out JSON")
     ap.add_argument("--memory-child", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     logging.basicConfig(level=logging.WARNING)
@@ -340,7 +344,15 @@ def main() -> None:
         return
     cases = [c for c in args.cases.split(",") if c]
     batch = args.batch or int(model_cfg("sensemapnet", "mse", []).trainer.batch_size)
+    out = Path(args.out)
+    if args.memory_only:
+        flat = json.loads(out.read_text()) if out.is_file() else {"hardware": cpu_summary()}
+        flat.update(measure_memory(cases, batch, meta_640=True, timeout=900))
+        write_json(out, flat)
+        print(f"wrote {out}")
+        return
     batches, repeats, warm_fits = (1, 2, 0) if args.quick else (3, 4, 1)
+    repeats = args.repeats or repeats
     load_start = os.getloadavg()
     threads = speed.resolve_threads(model_cfg("sensemapnet", "mse", []).trainer.threads) or DEFAULT_THREADS
     peak = matmul_peak(threads)
@@ -356,7 +368,8 @@ def main() -> None:
         "note": ("CPU only. Both paths in one interleaved run (timing.interleaved); medians over the timed fits. "
                  "paper_hours = 300 epochs x 17,287 training samples at 640x640, validation excluded."),
     }  # fmt: skip
-    out = Path(args.out)
+    if args.merge and out.is_file():
+        flat = {**json.loads(out.read_text()), **{k: v for k, v in flat.items() if not k.startswith(("matmul", "load"))}}
     with tempfile.TemporaryDirectory(prefix="bench-training-") as tmp:
         names = synthetic_dataset(Path(tmp), (1 + batches) * batch, DEMO_CROP)
         for case in cases:
