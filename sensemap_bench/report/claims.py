@@ -356,6 +356,10 @@ def measure_latency(size: int, repeats: int = 7, warmup: int = 2, models=tuple(L
 
     from sensemap_bench.config import conf_dir
     from sensemap_bench.models import build_model
+    from sensemap_bench.train.speed import free_cores
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(free_cores())  # two threads on busy shared cores spin on each other
 
     nets = {}
     for name in models:
@@ -373,5 +377,6 @@ def measure_latency(size: int, repeats: int = 7, warmup: int = 2, models=tuple(L
                 t0 = time.perf_counter()
                 net(x)
                 times[n].append((time.perf_counter() - t0) * 1e3)
-    return Latency({n: statistics.median(v) for n, v in times.items()}, size, repeats,
-                   f"median of {repeats} interleaved fp32 eager forwards, {torch.get_num_threads()} threads")
+    how = f"median of {repeats} interleaved fp32 eager forwards, {torch.get_num_threads()} threads"
+    torch.set_num_threads(threads)
+    return Latency({n: statistics.median(v) for n, v in times.items()}, size, repeats, how)
