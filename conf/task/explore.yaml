@@ -6,6 +6,11 @@ run:
   _partial_: true
 # paper: 10 maps x 50 starts, maps from the dataset's test split
 maps: 10
+# test: the first `maps` maps of the dataset's test split; all: every map of the source (users' own folders)
+split: test
+# a CSV of starts instead of `starts` seeded samples: header map_id,x_m,y_m or map_id,x_px,y_px
+# [,theta_rad|theta_deg] (sensemap_bench/explore/map_inputs.py)
+starts_file: null
 starts: 50
 seed: ${seed}
 workers: 2
@@ -21,3 +26,5 @@ episode:
   inflation_margin_px: 1.0
   ban_radius_px: 3.0
   curve_dt_s: 10.0
+  # stop once coverage reaches this (null: until no frontier is left or a limit is hit)
+  coverage_target: null

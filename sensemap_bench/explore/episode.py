@@ -18,6 +18,11 @@ and step count are capped.
 Time: ``sim_time_s`` is the motion model's time (the paper's exploration time); ``compute_s`` the
 measured wall time of prediction, fusion and planning (the LiDAR simulation itself is not robot
 compute and is not counted); ``time_with_compute_s`` their sum, for the onboard-compute view.
+Per step the curve keeps both clocks, so time to coverage (``coverage_times``) is known on each.
+
+An explorer that plans on something other than the observation map (SenseMap: the fused
+prediction) can run out of frontiers while the observation map still has reachable ones: the
+episode then says so (``observed_frontiers_left``), so an early stop is never silent.
 """
 
 from __future__ import annotations
@@ -51,10 +56,14 @@ class EpisodeSettings:
     inflation_margin_px: float = 1.0
     ban_radius_px: float = 3.0
     curve_dt_s: float = 10.0
+    #: stop once ρ reaches this (None: explore until no frontier is left or a limit is hit)
+    coverage_target: float | None = None
 
     def __post_init__(self):
         if self.step_m <= 0 or self.max_time_s <= 0 or self.max_steps <= 0 or self.curve_dt_s <= 0:
             raise ValueError(f"EpisodeSettings: step_m, max_time_s, max_steps, curve_dt_s must be > 0, got {self}")
+        if self.coverage_target is not None and not 0.0 < self.coverage_target <= 1.0:
+            raise ValueError(f"task.episode.coverage_target: expected in (0, 1] or null, got {self.coverage_target}")
 
     @property
     def motion(self) -> MotionModel:
@@ -101,10 +110,32 @@ class EpisodeResult:
     timings: dict = field(default_factory=dict)
     trajectory: np.ndarray | None = None
     maps: dict | None = None
+    #: cumulative compute (prediction + fusion + planning) at each curve point
+    curve_compute_s: np.ndarray | None = None
+    turn_time_s: float = 0.0
+    targets_abandoned: int = 0
+    region_m2: float = 0.0
+    #: the episode stopped for want of frontiers on the planning map while the observation map still
+    #: had reachable ones (only possible when the planning map is not the observation map)
+    observed_frontiers_left: bool = False
+    #: horizon of the coverage AUC (the episode's time limit)
+    horizon_s: float = 3600.0
+    #: explorer-specific counters (``ExplorerStats.extra``, e.g. sensemap_safe's fallback plans)
+    extra: dict = field(default_factory=dict)
 
     @property
     def time_with_compute_s(self) -> float:
         return self.sim_time_s + self.compute_s
+
+    def coverage_figures(self) -> dict:
+        """Time to ρ 0.5/0.8/0.9/0.95 on both clocks, coverage AUC, and the efficiency figures."""
+        from sensemap_bench.explore.coverage_times import episode_times
+        from sensemap_bench.explore.efficiency import efficiency
+
+        times = episode_times(self.curve_time_s, self.curve_coverage, self.curve_compute_s, self.horizon_s)
+        eff = efficiency(self.path_length_m, self.coverage * self.region_m2, self.plans, self.sim_time_s,
+                         self.turn_time_s, self.targets_abandoned)
+        return {**times, **eff, "observed_frontiers_left": int(self.observed_frontiers_left)}
 
     def row(self) -> dict:
         """A flat per-episode record (one CSV row)."""
@@ -118,6 +149,7 @@ class EpisodeResult:
             "predictions": self.predictions, "plans": self.plans, "collisions": self.collisions,
             "unreachable_clusters": self.unreachable_clusters, "dropped_targets": len(self.dropped_targets),
             "wall_s": self.wall_s, **{f"t_{k}": v for k, v in self.timings.items()},
+            **self.coverage_figures(), **self.extra,
         }
 
 
@@ -225,9 +257,17 @@ def run_episode(
     step = 0
     sim_t = 0.0
     path_px = 0.0
+    turn_s = 0.0
+    abandoned = 0
     collisions = 0
+
+    def compute_so_far() -> float:
+        st = explorer.stats
+        return st.prediction_s + st.fusion_s + st.planning_s
+
     explorer.observe(obs, pose, step, changed=scan(pose))
     times, covs, traj = [0.0], [coverage()], [(pose.x, pose.y, pose.theta)]
+    computes = [compute_so_far()]
     if on_step is not None:
         on_step(StepState(step, pose, obs, sim_t, world, explorer))
 
@@ -241,6 +281,9 @@ def run_episode(
             break
         if step >= settings.max_steps:
             stop = "step_limit"
+            break
+        if settings.coverage_target is not None and covs[-1] >= settings.coverage_target:
+            stop = "coverage_target"
             break
         if target is None:
             outcome = explorer.plan(pose, banned)
@@ -269,7 +312,9 @@ def run_episode(
         new = poly[-1]
         last = seg[lengths > 1e-9][-1]
         heading = math.atan2(last[1], last[0])
-        sim_t += motion.path_time(poly, mpp, start_theta=pose.theta)
+        drive_dt, turn_dt = motion.path_times(poly, mpp, start_theta=pose.theta)
+        sim_t += drive_dt + turn_dt
+        turn_s += turn_dt
         path_px += dist
         follower.pos = new
         pose = Pose(float(new[0]), float(new[1]), heading)
@@ -283,8 +328,12 @@ def run_episode(
         tr, tc = target.cell
         reached = follower.done or math.hypot(tc + 0.5 - pose.x, tr + 0.5 - pose.y) <= tol_px
         if reached or not explorer.target_valid(target, pose, follower.remaining_cells()):
+            abandoned += not reached
             target = None
+        computes.append(compute_so_far())
 
+    left = stop.startswith("no_") and explorer.planning_map() is not obs and _observed_frontier_left(
+        obs, pose, step, banned, explorer, mpp, radius, settings.inflation_margin_px)
     st = explorer.stats
     recon = explorer.reconstruction()
     n_recon = int(recon.sum())
@@ -308,4 +357,16 @@ def run_episode(
         timings={"scan_s": t_scan, "prediction_s": st.prediction_s, "fusion_s": st.fusion_s,
                  "planning_s": st.planning_s},
         trajectory=np.asarray(traj), maps=maps,
+        curve_compute_s=np.asarray(computes), turn_time_s=turn_s, targets_abandoned=abandoned + len(dropped),
+        region_m2=n_region * mpp * mpp, observed_frontiers_left=bool(left), horizon_s=settings.max_time_s,
+        extra=dict(st.extra),
     )
+
+
+def _observed_frontier_left(obs: np.ndarray, pose: Pose, step: int, banned: np.ndarray,
+                            explorer: FrontierExplorerBase, mpp: float, radius: float, margin: float) -> bool:
+    """Whether the classic rules (observation map, same cluster size) still find a reachable frontier."""
+    classic = FrontierExplorerBase(explorer.min_cluster_m, explorer.goal_tolerance_m, explorer.frontier_connectivity)
+    classic.reset(obs.shape, mpp, radius, margin)
+    classic.observe(obs, pose, step)
+    return classic.plan(pose, banned).target is not None

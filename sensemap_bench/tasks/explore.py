@@ -7,7 +7,12 @@ curve on the fixed time grid (metric ``curve/coverage`` stepped by grid index, a
 a coverage plot and the final maps of the first episodes as PNGs (paper Fig. 6 layout).
 
 Test maps are the floor plans the dataset config assigns to its *test* split (disjoint from the
-maps the model was trained on), taken in the dataset's own order.
+maps the model was trained on), taken in the dataset's own order. ``task.split=all`` takes every map
+of the source instead (users' own folders) and ``task.starts_file`` reads the starts from a CSV
+(``explore.map_inputs``); a bad map or start row is logged, listed in ``input_errors.csv`` and the
+rest still run. Beside the paper's means, each run logs time to ρ 0.5/0.8/0.9/0.95 on the simulated
+and the compute-inclusive clock with the number of episodes each mean runs over
+(``explore.coverage_times``), the coverage AUC and the efficiency figures (``explore.efficiency``).
 """
 
 from __future__ import annotations
@@ -26,6 +31,9 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from sensemap_bench.explore.episode import EpisodeResult, EpisodeSettings, run_episode
+from sensemap_bench.explore.coverage_times import aggregate_times, time_keys
+from sensemap_bench.explore.efficiency import EFFICIENCY_KEYS
+from sensemap_bench.explore.map_inputs import Start, all_worlds, read_starts
 from sensemap_bench.explore.metrics import SUMMARY_KEYS, aggregate, coverage_on_grid, time_grid
 from sensemap_bench.report.schema import PURPOSE_EXPLORER, TAG_PURPOSE
 from sensemap_bench.world.types import Pose
@@ -213,6 +221,31 @@ def run_episodes(jobs: list[tuple], explorer_cfg: dict, ws: WorldSettings, setti
 # --------------------------------------------------------------------------- the task
 
 
+def _maps_and_starts(cfg: DictConfig, ws: WorldSettings) -> tuple[list, list[Start], list]:
+    """The worlds (``task.split``), their starts (``task.starts_file`` or seeded samples) and the
+    maps/rows that could not be used (each logged in one line naming the file)."""
+    t = cfg.task
+    split = str(t.get("split", "test"))
+    if split == "test":
+        worlds, errors = test_worlds(cfg, ws, int(t.maps)), []
+    elif split == "all":
+        worlds, errors = all_worlds(cfg, ws.meters_per_pixel, ws.robot_radius_px, 2 * ws.crop_half_px,
+                                    int(OmegaConf.select(cfg, "world.pad_px", default=8)))
+    else:
+        raise ValueError(f"task.split: expected 'test' (the dataset's test maps) or 'all' (every map), got {split!r}")
+    if t.get("starts_file"):
+        starts, bad = read_starts(t.starts_file, worlds, int(t.seed), {e.file for e in errors if e.line is None})
+        errors = errors + bad
+    else:
+        starts = [Start(w, pose, seed, k) for w in worlds
+                  for k, (pose, seed) in enumerate(starts_for(w, int(t.seed), int(t.starts)))]
+    for e in errors:
+        log.error("task=explore: %s (skipped)", e)
+    if not starts:
+        raise ValueError("task=explore: no usable map and start" + "".join(f"\n  {e}" for e in errors))
+    return worlds, starts, errors
+
+
 def run(cfg: DictConfig, tracked) -> dict[str, float]:
     from sensemap_bench.config import project_root
     from sensemap_bench.explore.render import coverage_curves_image, save_final_maps
@@ -221,11 +254,8 @@ def run(cfg: DictConfig, tracked) -> dict[str, float]:
     t = cfg.task
     ws = WorldSettings.from_cfg(cfg)
     settings = EpisodeSettings(**OmegaConf.to_container(t.episode, resolve=True))
-    worlds = test_worlds(cfg, ws, int(t.maps))
-    jobs = []
-    for w in worlds:
-        for k, (pose, seed) in enumerate(starts_for(w, int(t.seed), int(t.starts))):
-            jobs.append((w, pose, seed, len(jobs) < int(t.pngs)))
+    worlds, starts, input_errors = _maps_and_starts(cfg, ws)
+    jobs = [(s.world, s.pose, s.seed, i < int(t.pngs)) for i, s in enumerate(starts)]
     name = str(cfg.explorer.name)
     pred_src = None
     uri = resolve_tracking_uri(cfg.tracking.get("uri"), project_root())
@@ -233,14 +263,19 @@ def run(cfg: DictConfig, tracked) -> dict[str, float]:
         pred_src = resolve_predictor_source(cfg.explorer, uri)
     explorer_cfg = OmegaConf.to_container(cfg.explorer, resolve=True)
     tracked.set_tags({"explorer": name, "maps": len(worlds), "starts": int(t.starts),
+                      "split": str(t.get("split", "test")), "input_errors": len(input_errors),
                       **({f"predictor_{k}": v for k, v in pred_src.items()} if pred_src else {})})
     t0 = time.perf_counter()
     results = run_episodes(jobs, explorer_cfg, ws, settings, pred_src, uri, int(t.workers),
                            progress=bool(t.get("progress", True)), desc=f"explore {name}")
     wall = time.perf_counter() - t0
 
-    rows = [dict(r.row(), start_index=i % int(t.starts)) for i, r in enumerate(results)]
+    rows = [dict(r.row(), start_index=s.label) for s, r in zip(starts, results)]
     summary = aggregate(rows, SUMMARY_KEYS)
+    summary.update(aggregate_times(rows, time_keys()))
+    summary.update(aggregate(rows, ("coverage_auc", "coverage_auc_compute", "region_m2", *EFFICIENCY_KEYS)))
+    summary["stopped_with_observed_frontiers_share"] = float(np.mean([r.observed_frontiers_left for r in results]))
+    summary["input_errors"] = float(len(input_errors))
     summary["episodes"] = float(len(rows))
     summary["episodes_per_min"] = 60.0 * len(rows) / max(wall, 1e-9)
     summary["stopped_no_frontier_share"] = float(np.mean([r.stop_reason.startswith("no_") for r in results]))
@@ -265,6 +300,11 @@ def run(cfg: DictConfig, tracked) -> dict[str, float]:
                 wr.writerow([f"{ts:.3f}", f"{mean_curve[i]:.6f}", f"{curves[:, i].std():.6f}"]
                             + [f"{v:.6f}" for v in curves[:, i]])
         coverage_curves_image(tmp / "coverage_curve.png", grid_s, {name: curves})
+        if input_errors:
+            with open(tmp / "input_errors.csv", "w", newline="") as fh:
+                wr = csv.writer(fh)
+                wr.writerow(["file", "line", "message"])
+                wr.writerows([e.file, "" if e.line is None else e.line, e.message] for e in input_errors)
         for i, r in enumerate(results):
             if r.maps is not None:
                 save_final_maps(tmp / "maps" / f"{i:03d}_{r.map_id}.png", r.maps, r.trajectory)

@@ -90,16 +90,21 @@ class MotionModel:
 
     def path_time(self, path_px: np.ndarray, meters_per_pixel: float, start_theta: float | None = None) -> float:
         """Seconds to follow an (N, 2) pixel polyline (x, y), starting with heading ``start_theta``."""
+        return sum(self.path_times(path_px, meters_per_pixel, start_theta))
+
+    def path_times(self, path_px: np.ndarray, meters_per_pixel: float,
+                   start_theta: float | None = None) -> tuple[float, float]:
+        """(driving, turning) seconds of ``path_time`` (the share spent turning is an efficiency figure)."""
         p = np.asarray(path_px, dtype=np.float64).reshape(-1, 2)
         if len(p) < 2:
-            return 0.0
+            return 0.0, 0.0
         d = np.diff(p, axis=0)
         length = np.hypot(d[:, 0], d[:, 1])
         keep = length > 1e-9
         d, length = d[keep], length[keep]
         if len(d) == 0:
-            return 0.0
+            return 0.0, 0.0
         heading = np.arctan2(d[:, 1], d[:, 0])
         prev = np.concatenate([[heading[0] if start_theta is None else start_theta], heading[:-1]])
         turn = np.abs(np.angle(np.exp(1j * (heading - prev))))
-        return float(length.sum() * meters_per_pixel / self.linear_speed_mps + turn.sum() / self.angular_speed_rps)
+        return float(length.sum() * meters_per_pixel / self.linear_speed_mps), float(turn.sum() / self.angular_speed_rps)

@@ -4,7 +4,9 @@ occupied/free thresholds and mode (trinary / scale / raw), i.e. the maps real ro
 Interpretation follows map_server: ``p = (255 - v) / 255`` (or ``v / 255`` with ``negate: 1``);
 ``p > occupied_thresh`` is occupied, ``p < free_thresh`` free, anything else unknown. Unknown becomes
 obstacle here (the benchmark's "outside the building"). The raster keeps the image's row order (row 0
-at the top), so plan ``y`` points down like every other source; ``origin`` only shifts ``x``/``y``.
+at the top), so plan ``y`` points down like every other source; ``origin`` only shifts ``x``/``y``
+(plan ``(x, y)`` is map-frame ``(x, -y)``, ``meta["y_up"]``). A map drawn with a free (white) outside
+needs ``outside="border"`` or a mask file beside it (``world.outside``).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import numpy as np
 import yaml
 
 from sensemap_bench.world.floorplan import FloorPlan, FloorPlanError
+from sensemap_bench.world.outside import apply_outside
 
 
 def occupancy_from_image(img: np.ndarray, negate: bool, occupied_thresh: float, free_thresh: float,
@@ -41,7 +44,7 @@ def occupancy_from_image(img: np.ndarray, negate: bool, occupied_thresh: float, 
     return occ.astype(np.uint8)
 
 
-def load_rosmap(yaml_path: str | Path) -> FloorPlan:
+def load_rosmap(yaml_path: str | Path, outside: str = "none", mask: str = "auto") -> FloorPlan:
     yaml_path = Path(yaml_path)
     name = str(yaml_path)
     try:
@@ -81,6 +84,7 @@ def load_rosmap(yaml_path: str | Path) -> FloorPlan:
     if img is None or img.size == 0:
         raise FloorPlanError(f"{name}: image: {img_path} is not a readable image")
     occ = occupancy_from_image(img, bool(int(meta.get("negate", 0))), occ_t, free_t, mode)
+    occ, applied = apply_outside(occ, img_path, outside, mask)
     h, w = occ.shape
     # World y of the top image row is oy + h*res; in the y-down plan frame the top row is at 0 + shift.
     top = -(oy + h * res)
@@ -90,5 +94,5 @@ def load_rosmap(yaml_path: str | Path) -> FloorPlan:
         bbox=(ox, top, ox + w * res, top + h * res),
         occupancy=occ,
         occupancy_resolution=res,
-        meta={"file": name, "image": str(img_path), "origin": [ox, oy], "mode": mode},
+        meta={"file": name, "image": str(img_path), "origin": [ox, oy], "mode": mode, "y_up": True, **applied},
     )

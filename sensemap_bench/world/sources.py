@@ -1,6 +1,8 @@
 """Floor-plan sources: iterables of FloorPlan with ``len``, each instantiable from Hydra (``_target_``).
 
 All iterate in a fixed (sorted) order, so the same config yields the same plans in the same order.
+File sources also list ``entries()``: (file, loader) pairs, so a caller can load each map on its own
+and report a bad file without losing the others (``task=explore task.split=all``).
 """
 
 from __future__ import annotations
@@ -8,12 +10,14 @@ from __future__ import annotations
 import hashlib
 import logging
 import tarfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from sensemap_bench.world.floorplan import FloorPlan, FloorPlanError
 from sensemap_bench.world.houseexpo import load_houseexpo_bytes
 from sensemap_bench.world.kth import parse_kth
+from sensemap_bench.world.npymap import load_npy_map
+from sensemap_bench.world.outside import check_modes
 from sensemap_bench.world.procedural import KINDS, generate, generate_houseexpo
 from sensemap_bench.world.rosmap import load_rosmap
 
@@ -115,6 +119,18 @@ class HouseExpoSource:
     def __len__(self) -> int:
         return len(self.ids)
 
+    def entries(self) -> list[tuple[str, Callable[[], FloorPlan]]]:
+        if self.archive is not None:
+            return [(f"{self.archive}:{self._members[i]}", lambda i=i: self._load_member(i)) for i in self.ids]
+        return [(str(self.json_dir / f"{i}.json"),
+                 lambda p=self.json_dir / f"{i}.json": load_houseexpo_bytes(p.read_bytes(), str(p), self.check_crossing))
+                for i in self.ids]
+
+    def _load_member(self, i: str) -> FloorPlan:
+        with tarfile.open(self.archive, "r:*") as tf:
+            raw = tf.extractfile(self._members[i]).read()  # type: ignore[union-attr]
+        return load_houseexpo_bytes(raw, f"{self.archive}:{self._members[i]}", self.check_crossing)
+
     def __iter__(self) -> Iterator[FloorPlan]:
         if self.archive is not None:
             with tarfile.open(self.archive, "r:*") as tf:
@@ -153,17 +169,27 @@ class KTHSource:
     def __len__(self) -> int:
         return len(self.files)
 
+    def _load(self, f: Path) -> FloorPlan:
+        plan = parse_kth(f.read_bytes(), str(f))
+        plan.meta["sha256"] = self.sha256[f]
+        return plan
+
+    def entries(self) -> list[tuple[str, Callable[[], FloorPlan]]]:
+        return [(str(f), lambda f=f: self._load(f)) for f in self.files]
+
     def __iter__(self) -> Iterator[FloorPlan]:
         for f in self.files:
-            plan = parse_kth(f.read_bytes(), str(f))
-            plan.meta["sha256"] = self.sha256[f]
-            yield plan
+            yield self._load(f)
 
 
 class RosMapSource:
-    """ROS map_server maps: every ``*.yaml`` under ``root`` (or ``root`` itself if it is a YAML file)."""
+    """ROS map_server maps: every ``*.yaml`` under ``root`` (or ``root`` itself if it is a YAML file),
+    each at its own resolution (``rasterize`` rescales it to the world's). ``outside``/``mask``: see
+    ``world.outside`` (defaults: outside as the map says, a ``<stem>.mask.png`` beside the image used)."""
 
-    def __init__(self, root: str):
+    def __init__(self, root: str, outside: str = "none", mask: str = "auto"):
+        check_modes("RosMapSource", outside, mask)
+        self.outside, self.mask = outside, mask
         self.root = Path(root)
         if self.root.is_file():
             self.files = [self.root]
@@ -175,9 +201,46 @@ class RosMapSource:
     def __len__(self) -> int:
         return len(self.files)
 
+    def entries(self) -> list[tuple[str, Callable[[], FloorPlan]]]:
+        return [(str(f), lambda f=f: load_rosmap(f, self.outside, self.mask)) for f in self.files]
+
     def __iter__(self) -> Iterator[FloorPlan]:
         for f in self.files:
-            yield load_rosmap(f)
+            yield load_rosmap(f, self.outside, self.mask)
 
 
-__all__ = ["FloorPlanError", "HouseExpoSource", "KTHSource", "ProceduralSource", "RosMapSource"]
+class NpyMapSource:
+    """Numpy occupancy grids: every ``*.npy`` under ``root`` (masks ``*.mask.npy`` excepted), all at
+    ``resolution`` m/cell; ``free_values`` / ``free_below`` say which values are free
+    (``world.npymap``); ``outside``/``mask`` as for ROS maps."""
+
+    def __init__(self, root: str, resolution: float, free_values: Sequence[float] = (0,),
+                 free_below: float | None = None, outside: str = "none", mask: str = "auto"):
+        check_modes("NpyMapSource", outside, mask)
+        if not resolution or float(resolution) <= 0:
+            raise ValueError(f"NpyMapSource.resolution: expected metres per cell > 0, got {resolution}")
+        self.root = Path(root)
+        self.resolution, self.free_values, self.free_below = float(resolution), tuple(free_values), free_below
+        self.outside, self.mask = outside, mask
+        if self.root.is_file():
+            self.files = [self.root]
+        elif self.root.is_dir():
+            self.files = sorted(p for p in self.root.rglob("*.npy") if not p.name.endswith(".mask.npy"))
+        else:
+            raise FileNotFoundError(f"NpyMapSource.root: {self.root} does not exist")
+
+    def __len__(self) -> int:
+        return len(self.files)
+
+    def _load(self, f: Path) -> FloorPlan:
+        return load_npy_map(f, self.resolution, self.free_values, self.free_below, self.outside, self.mask)
+
+    def entries(self) -> list[tuple[str, Callable[[], FloorPlan]]]:
+        return [(str(f), lambda f=f: self._load(f)) for f in self.files]
+
+    def __iter__(self) -> Iterator[FloorPlan]:
+        for f in self.files:
+            yield self._load(f)
+
+
+__all__ = ["FloorPlanError", "HouseExpoSource", "KTHSource", "NpyMapSource", "ProceduralSource", "RosMapSource"]
