@@ -7,3 +7,5 @@ min_cluster_m: 0.25
 goal_tolerance_m: 0.1
 # frontier cell = free cell with an unknown 4- or 8-neighbour
 frontier_connectivity: 8
+# drive the any-angle shortcut of each grid path, not its cell-centre staircase (explore/smoothing.py)
+smooth_paths: true

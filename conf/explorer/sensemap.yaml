@@ -4,6 +4,8 @@ _target_: sensemap_bench.explore.sensemap_explorer.SenseMapExplorer
 min_cluster_m: 0.25
 goal_tolerance_m: 0.1
 frontier_connectivity: 8
+# drive the any-angle shortcut of each grid path, not its cell-centre staircase (explore/smoothing.py)
+smooth_paths: true
 # Eq. 6 fusion weight of a new prediction
 alpha: 0.25
 # free below tau, obstacle above nu, uncertain between

@@ -27,6 +27,7 @@ import numpy as np
 from sensemap_bench.explore.astar import Path, disk_kernel, inflate, nearest_target, reachable_region
 from sensemap_bench.explore.crop import Bounds
 from sensemap_bench.explore.frontiers import Clusters, find_clusters
+from sensemap_bench.explore.smoothing import shortcut
 from sensemap_bench.world.types import UNKNOWN, Pose
 
 #: cells kept around the known box (>= 1: a free cell at the box's edge still sees its unknown neighbour)
@@ -41,6 +42,8 @@ class Target:
     path: Path
     cluster_size: int
     cost: float
+    #: indices into ``path.cells`` of the vertices to drive through (None: every cell centre)
+    waypoints: np.ndarray | None = None
 
 
 @dataclass
@@ -70,18 +73,21 @@ class FrontierExplorerBase:
     """Frontier exploration on a planning map; subclasses define the map, its classes and the score.
 
     ``min_cluster_m``: clusters shorter than this (metres, ≈ cells·m/px) are ignored; ``goal_tolerance_m``:
-    the waypoint counts as reached within this distance.
+    the waypoint counts as reached within this distance; ``smooth_paths``: drive the any-angle
+    shortcut of the grid path (``explore.smoothing``) instead of its cell-centre staircase (off by
+    default so the dataset builder's policy keeps its bytes; the explorer configs turn it on).
     """
 
     name = "base"
 
     def __init__(self, min_cluster_m: float = 0.25, goal_tolerance_m: float = 0.1,
-                 frontier_connectivity: int = 8):
+                 frontier_connectivity: int = 8, smooth_paths: bool = False):
         if min_cluster_m < 0 or goal_tolerance_m < 0:
             raise ValueError(f"{type(self).__name__}: min_cluster_m and goal_tolerance_m must be >= 0")
         self.min_cluster_m = float(min_cluster_m)
         self.goal_tolerance_m = float(goal_tolerance_m)
         self.frontier_connectivity = int(frontier_connectivity)
+        self.smooth_paths = bool(smooth_paths)
         self.stats = ExplorerStats()
         self.shape: tuple[int, int] = (0, 0)
         self.mpp = 0.05
@@ -229,7 +235,8 @@ class FrontierExplorerBase:
             if math.isfinite(cost[i]) and local.found:
                 cell = (int(clusters.target[i, 0]) + v.r0, int(clusters.target[i, 1]) + v.c0)
                 path = Path(local.cells + np.array([v.r0, v.c0]), local.length)
-                target = Target(cell, path, int(clusters.size[i]), float(cost[i]))
+                keep = shortcut(passable, local.cells) if self.smooth_paths else None
+                target = Target(cell, path, int(clusters.size[i]), float(cost[i]), keep)
         self.last_clusters = clusters.shifted(v.r0, v.c0)
         dt = time.perf_counter() - t0
         self.stats.planning_s += dt

@@ -38,6 +38,7 @@ import numpy as np
 from sensemap_bench.explore.astar import disk_kernel
 from sensemap_bench.explore.base import FrontierExplorerBase, Target
 from sensemap_bench.explore.crop import Bounds
+from sensemap_bench.explore.smoothing import polyline_cells
 from sensemap_bench.world.robot import MotionModel, Robot
 from sensemap_bench.world.types import FREE, Pose, new_observation_map
 
@@ -165,10 +166,14 @@ def explorable_region(grid: np.ndarray, start: Pose) -> np.ndarray:
 
 
 class _PathFollower:
-    """Moves a point along a cell path (cell centres) in steps of fixed length."""
+    """Moves a point along a cell path (cell centres, or the target's shortcut vertices) in steps of
+    fixed length."""
 
     def __init__(self, target: Target, pose: Pose):
         cells = target.path.cells
+        self.smoothed = target.waypoints is not None
+        if self.smoothed:
+            cells = cells[target.waypoints]
         self.cells = cells
         self.pts = np.stack([cells[:, 1] + 0.5, cells[:, 0] + 0.5], axis=1).astype(np.float64)
         self.k = min(len(cells), 1)  # next point to approach (0 is the start cell)
@@ -179,7 +184,10 @@ class _PathFollower:
         return self.k >= len(self.pts)
 
     def remaining_cells(self) -> np.ndarray:
-        return self.cells[max(self.k - 1, 0) :]
+        if not self.smoothed:
+            return self.cells[max(self.k - 1, 0) :]
+        # the cells under the straight drives still ahead (what must stay passable)
+        return polyline_cells(np.vstack([self.pos[None], self.pts[self.k :]]))
 
     def advance(self, step_px: float) -> np.ndarray:
         """The polyline driven in this step: current position, the path vertices passed, the new
