@@ -1,6 +1,6 @@
 # Crops from ROS map_server maps (every *.yaml under `root`, e.g. maps a robot recorded), each at its
 # own resolution, rescaled to the world's. Explore on them: task=explore dataset=rosmap
-# dataset.source.root=<dir> task.split=all (sensemap_bench/world/README.md).
+# dataset.source.root=<dir> task.split=all (README: "Exploring your own maps").
 defaults:
   - _common
   - _self_

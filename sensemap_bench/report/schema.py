@@ -126,6 +126,18 @@ M_COMPUTE = "compute_s_mean"
 M_PATH = "path_length_m_mean"
 M_PREDICTIONS = "predictions_mean"
 M_EPISODES = "episodes"
+# time to coverage (explore/coverage_times.py: a mean over the episodes that reached the level, `_n` of them)
+M_TTC80 = "time_to_rho80_s_mean"
+M_TTC80_N = "time_to_rho80_s_n"
+M_TTC90 = "time_to_rho90_s_mean"
+M_TTC90_N = "time_to_rho90_s_n"
+M_TTC90_COMPUTE = "time_to_rho90_compute_s_mean"
+M_AUC = "coverage_auc_mean"
+# efficiency figures (explore/efficiency.py)
+M_PATH_PER_M2 = "path_per_covered_m2_mean"
+M_REPLANS = "replans_per_min_mean"
+M_TURN_SHARE = "turn_share_mean"
+M_ABANDONED = "targets_abandoned_mean"
 
 #: Training runs, and ``task=evaluate`` re-tests of them (same keys, tags copied from the source run;
 #: e.g. a demo model re-tested with ImageNet backbones replaces its uncalibrated numbers).
@@ -199,8 +211,17 @@ TABLE6 = TableSpec(
         Column("time_s", "Time (s)", M_TIME, ".1f", better="lower"),
         Column("coverage", "Coverage ρ", M_COVERAGE, ".3f", better="higher"),
         Column("ra", "RA", M_RA, ".3f", better="higher"),
+        Column("ttc80_s", "t→ρ0.8 (s)", M_TTC80, ".1f", better="lower", required=False),
+        Column("ttc80_n", "n(ρ0.8)", M_TTC80_N, ".0f", better="", required=False),
+        Column("ttc90_s", "t→ρ0.9 (s)", M_TTC90, ".1f", better="lower", required=False),
+        Column("ttc90_n", "n(ρ0.9)", M_TTC90_N, ".0f", better="", required=False),
+        Column("ttc90_compute_s", "t→ρ0.9 incl. compute (s)", M_TTC90_COMPUTE, ".1f", better="lower", required=False),
+        Column("auc", "Coverage AUC", M_AUC, ".3f", better="higher", required=False),
     ),
-    caption="Means over episodes; time is simulated motion time (the paper's exploration time).",
+    caption="Means over episodes; time is simulated motion time (the paper's exploration time). "
+    "t→ρ: first time coverage reaches ρ, a mean over the n episodes that reached it (explorers stop at "
+    "different coverages, so mean times alone do not compare them); incl. compute adds the measured "
+    "prediction, fusion and planning time on this CPU; AUC: mean coverage over the episode time limit.",
 )
 
 EXTRA_PREDICTION = TableSpec(
@@ -242,6 +263,26 @@ EXTRA_EXPLORATION = TableSpec(
     has_paper=False,
 )
 
+EXTRA_EFFICIENCY = TableSpec(
+    id="extra_efficiency",
+    title="Extra: exploration efficiency",
+    tasks=("explore",),
+    rows=(*TABLE6.rows, explore_row("sensemap_safe", "SenseMap-safe")),
+    columns=(
+        Column("path_per_m2", "Path per covered m² (m)", M_PATH_PER_M2, ".3f", better="lower"),
+        Column("replans", "Re-plans / min", M_REPLANS, ".1f", better="lower"),
+        Column("turn_share", "Share of time turning", M_TURN_SHARE, ".3f", better="lower"),
+        Column("abandoned", "Targets abandoned", M_ABANDONED, ".1f", better="lower"),
+        Column("ttc90_s", "t→ρ0.9 (s)", M_TTC90, ".1f", better="lower", required=False),
+        Column("ttc90_n", "n(ρ0.9)", M_TTC90_N, ".0f", better="", required=False),
+        Column("coverage", "Coverage ρ", M_COVERAGE, ".3f", better="higher"),
+    ),
+    caption="Per-episode means. An 8 m swath needs 0.125 m of path per m²; turning is in-place rotation "
+    "before heading changes; abandoned = waypoints given up before reaching them. SenseMap-safe falls "
+    "back on the classic frontier rules when the fused map has no frontier left.",
+    has_paper=False,
+)
+
 # ---- Tables 1-3: dataset statistics, read from the stats run's CSV artifact ----------------------
 # (its flat metrics ``frame<f>/<row>_<stat>`` name Table 1's and Table 2's free/obstacle rows alike,
 # so the long CSV is the unambiguous source). Row id ``<csv row>@<frame>``; the paper column comes from
@@ -273,7 +314,7 @@ TABLE3 = stats_table("table3", "table3_coverage", "Table 3: coverage", (("covera
                      "Observed free pixels / ground-truth free pixels, per sample.")
 STATS_TABLES = (TABLE1, TABLE2, TABLE3)
 
-TABLES: tuple[TableSpec, ...] = (TABLE4, TABLE5, TABLE6, EXTRA_PREDICTION, EXTRA_EXPLORATION)
+TABLES: tuple[TableSpec, ...] = (TABLE4, TABLE5, TABLE6, EXTRA_PREDICTION, EXTRA_EXPLORATION, EXTRA_EFFICIENCY)
 
 #: Figure 7 is drawn from the explore runs of these rows (one curve per explorer).
 FIGURE7_TABLE = TABLE6

@@ -40,6 +40,13 @@ TRAIN = {
 }
 # the evaluate re-test of sensemapnet/mse (ImageNet backbones)
 EVALUATE = (0.67, 0.36, 110.5, 14_360_000, 0.36, 0.53, 2.0, "imagenet")
+def explore_extra(t: float) -> dict[str, float]:
+    """Time to coverage and efficiency metrics of an explore run (frontier-only runs have them all)."""
+    return {schema.M_TTC80: 0.5 * t, schema.M_TTC80_N: 2.0, schema.M_TTC90: 0.8 * t, schema.M_TTC90_N: 1.0,
+            schema.M_TTC90_COMPUTE: 0.9 * t, schema.M_AUC: 0.7, schema.M_PATH_PER_M2: 0.4,
+            schema.M_REPLANS: 20.0, schema.M_TURN_SHARE: 0.2, schema.M_ABANDONED: 30.0}
+
+
 # explorer -> (time, coverage, ra, time_compute, curve final coverage per episode)
 EXPLORE = {
     "frontier": (2000.0, 0.93, 0.91, 2100.0, (0.90, 0.96)),
@@ -190,7 +197,7 @@ def build_store(root: Path) -> Store:
         for i in range(2):
             write_png(folder / "explore" / "maps" / f"{i:03d}_map{i}.png", k + i)
         metrics = {schema.M_TIME: t, schema.M_COVERAGE: cov, schema.M_RA: ra, schema.M_TIME_COMPUTE: tc,
-                   schema.M_PATH: t / 10, schema.M_EPISODES: len(finals)}
+                   schema.M_PATH: t / 10, schema.M_EPISODES: len(finals), **explore_extra(t)}
         extra = {} if explorer == "frontier" else {
             schema.TAG_PREDICTOR_RUN: store.ids["sensemapnet/mix" if explorer == "sensemap" else "sensemapnet_large/mix"]}
         rid = make_run(client, exp_id, T0 + k * 1000, base("explore", explorer=explorer, **extra), metrics,

@@ -6,7 +6,7 @@ import math
 from pathlib import Path
 
 import pytest
-from report_store import EVALUATE, EXPERIMENT, EXPLORE, TRAIN, stats_value, train_metrics
+from report_store import EVALUATE, EXPERIMENT, EXPLORE, TRAIN, explore_extra, stats_value, train_metrics
 
 from sensemap_bench.report import paper, query, schema
 from sensemap_bench.report.tables import build_table, run_url
@@ -90,12 +90,25 @@ def test_every_explore_cell(tables, store):
             got = {c: r.cells[c].ours for c in r.cells}
             want = {"time_s": time_s, "coverage": cov, "ra": ra, "time_compute_s": tc, "path_m": time_s / 10,
                     "predictions": None, "compute_s": None, "episodes": 2.0}
+            logged = explore_extra(time_s)
+            want.update({c.id: logged[c.metric] for c in t.spec.columns if c.metric in logged})
             assert {k: got[k] for k in got} == {k: want[k] for k in got}
             assert r.run.run_id == store.ids[r.row.id]
             assert not any(c.uncalibrated for c in r.cells.values())
         assert t.row("frontier").run.weights == "n/a" and t.row("frontier").run.weights_from == ""
         sensemap = t.row("sensemap").run
         assert (sensemap.weights, sensemap.weights_from) == ("imagenet", store.ids["sensemapnet/mix"])
+
+
+def test_efficiency_table_per_explorer(tables, store):
+    t = tables["extra_efficiency"]
+    assert [r.row.id for r in t.rows] == ["frontier", "sensemap", "sensemap_large", "sensemap_safe"]
+    for explorer in EXPLORE:
+        cells = t.row(explorer).cells
+        assert cells["path_per_m2"].ours == 0.4 and cells["turn_share"].ours == 0.2
+        assert cells["ttc90_n"].ours == 1.0 and cells["coverage"].ours == EXPLORE[explorer][1]
+    safe = t.row("sensemap_safe")
+    assert safe.run is None and "explorer=sensemap_safe" in safe.command
 
 
 def test_evaluate_run_replaces_its_training_numbers(tables, store):
