@@ -75,19 +75,23 @@ class FrontierExplorerBase:
     ``min_cluster_m``: clusters shorter than this (metres, ≈ cells·m/px) are ignored; ``goal_tolerance_m``:
     the waypoint counts as reached within this distance; ``smooth_paths``: drive the any-angle
     shortcut of the grid path (``explore.smoothing``) instead of its cell-centre staircase (off by
-    default so the dataset builder's policy keeps its bytes; the explorer configs turn it on).
+    default so the dataset builder's policy keeps its bytes; the explorer configs turn it on);
+    ``commit_to_target``: keep driving to a waypoint until it is reached or its path is blocked, as
+    the paper's Alg. 2 does ("while G is available and P ≠ G"), instead of giving it up as soon as a
+    scan or prediction makes it stop being a frontier cell.
     """
 
     name = "base"
 
     def __init__(self, min_cluster_m: float = 0.25, goal_tolerance_m: float = 0.1,
-                 frontier_connectivity: int = 8, smooth_paths: bool = False):
+                 frontier_connectivity: int = 8, smooth_paths: bool = False, commit_to_target: bool = False):
         if min_cluster_m < 0 or goal_tolerance_m < 0:
             raise ValueError(f"{type(self).__name__}: min_cluster_m and goal_tolerance_m must be >= 0")
         self.min_cluster_m = float(min_cluster_m)
         self.goal_tolerance_m = float(goal_tolerance_m)
         self.frontier_connectivity = int(frontier_connectivity)
         self.smooth_paths = bool(smooth_paths)
+        self.commit_to_target = bool(commit_to_target)
         self.stats = ExplorerStats()
         self.shape: tuple[int, int] = (0, 0)
         self.mpp = 0.05
@@ -244,14 +248,15 @@ class FrontierExplorerBase:
         return PlanOutcome(target, clusters.n, n_unreach, dt)
 
     def target_valid(self, target: Target, pose: Pose, remaining: np.ndarray) -> bool:
-        """A waypoint stays valid while it is still a frontier cell of the planning map and the rest of
-        its path is still passable (new scans or predictions can close it)."""
+        """A waypoint stays valid while it is still a frontier cell of the planning map (not asked with
+        ``commit_to_target``) and the rest of its path is still passable (new scans or predictions can
+        close it)."""
         t0 = time.perf_counter()
         v = self.view()
         r, c = target.cell[0] - v.r0, target.cell[1] - v.c0
         free, uncertain, _ = self.classes()
         ok = 0 <= r < free.shape[0] and 0 <= c < free.shape[1] and bool(free[r, c])
-        if ok:
+        if ok and not self.commit_to_target:
             r0, r1 = max(r - 1, 0), min(r + 2, free.shape[0])
             c0, c1 = max(c - 1, 0), min(c + 2, free.shape[1])
             ok = bool(uncertain[r0:r1, c0:c1].any())

@@ -27,7 +27,8 @@ class SafeSenseMapExplorer(SenseMapExplorer):
 
     def __init__(self, predictor, crop_px: int, **kw):
         super().__init__(predictor, crop_px, **kw)
-        self.classic = FrontierExplorerBase(self.min_cluster_m, self.goal_tolerance_m, self.frontier_connectivity)
+        self.classic = FrontierExplorerBase(self.min_cluster_m, self.goal_tolerance_m, self.frontier_connectivity,
+                                            self.smooth_paths, self.commit_to_target)
         self._from_classic: Target | None = None
 
     def reset(self, shape, meters_per_pixel, robot_radius_px, margin_px: float = 1.0) -> None:
