@@ -173,7 +173,7 @@ def test_empty_store_gives_all_missing(values, tmp_path):
         assert all(r.run is None and "experiment=paper" in r.command for r in t.rows)
     report, out = build_report(ReportSettings("sqlite:///unused.db", EXPERIMENT, "paper", tmp_path), frame=empty)
     assert report.warnings == [] and report.figures == []  # nothing to warn about: nothing ran
-    assert len(report.commands) == 10 and (out / "report.html").is_file()
+    assert len(report.commands) == 11 and (out / "report.html").is_file()
     assert report.commands[0] == ("python -m sensemap_bench task=stats experiment=paper",
                                   ["table1 (all rows)", "table2 (all rows)", "table3 (all rows)"])
 
