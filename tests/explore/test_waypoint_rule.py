@@ -1,0 +1,31 @@
+"""The waypoint rule: give a target up once it stops being a frontier (default) or drive on to it while
+its path stays passable (``commit_to_target``, the paper's Alg. 2)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sensemap_bench.explore.base import FrontierExplorerBase
+from sensemap_bench.world.types import UNKNOWN, Pose
+
+
+@pytest.mark.parametrize("commit", [False, True])
+def test_a_target_seen_before_arrival(commit):
+    obs = np.full((40, 60), UNKNOWN, np.float32)
+    obs[9:31, 4:50] = 1.0  # a corridor: walls above, below and behind the robot ...
+    obs[10:30, 5:30] = 0.0  # ... seen free up to column 30, unknown beyond
+    obs[10:30, 30:50] = UNKNOWN
+    ex = FrontierExplorerBase(smooth_paths=True, commit_to_target=commit)
+    ex.reset(obs.shape, 0.05, 2.0)
+    pose = Pose(8.5, 20.5)
+    ex.observe(obs, pose, 0)
+    target = ex.plan(pose).target
+    assert target is not None and target.cell[1] == 29  # the frontier at the edge of what was seen
+    assert ex.target_valid(target, pose, target.path.cells)
+    obs[10:30, 30:50] = 0.0  # a later scan sees past the target: it is no frontier any more
+    ex.observe(obs, pose, 1)
+    assert ex.target_valid(target, pose, target.path.cells) == commit
+    obs[18:23, 15:17] = 1.0  # a wall across the path ends the target under both rules
+    ex.observe(obs, pose, 2)
+    assert not ex.target_valid(target, pose, target.path.cells)
