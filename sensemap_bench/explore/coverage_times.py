@@ -22,7 +22,7 @@ LEVELS: tuple[float, ...] = (0.5, 0.8, 0.9, 0.95)
 
 def level_key(level: float, clock: str = "sim") -> str:
     """Column name of a level: ``time_to_rho80_s`` (simulated) / ``time_to_rho80_compute_s``."""
-    tag = f"{int(round(level * 100)):02d}"
+    tag = f"{round(level * 100):02d}"
     return f"time_to_rho{tag}_s" if clock == "sim" else f"time_to_rho{tag}_compute_s"
 
 

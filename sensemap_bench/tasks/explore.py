@@ -30,9 +30,9 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from sensemap_bench.explore.episode import EpisodeResult, EpisodeSettings, run_episode
 from sensemap_bench.explore.coverage_times import aggregate_times, time_keys
 from sensemap_bench.explore.efficiency import EFFICIENCY_KEYS
+from sensemap_bench.explore.episode import EpisodeResult, EpisodeSettings, run_episode
 from sensemap_bench.explore.map_inputs import Start, all_worlds, read_starts
 from sensemap_bench.explore.metrics import SUMMARY_KEYS, aggregate, coverage_on_grid, time_grid
 from sensemap_bench.report.schema import PURPOSE_EXPLORER, TAG_PURPOSE

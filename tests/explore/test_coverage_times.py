@@ -7,8 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from sensemap_bench.explore.coverage_times import (aggregate_times, coverage_auc, episode_times, level_key,
-                                                   time_to_coverage, time_keys)
+from sensemap_bench.explore.coverage_times import (
+    aggregate_times,
+    coverage_auc,
+    episode_times,
+    level_key,
+    time_keys,
+    time_to_coverage,
+)
 
 
 def test_first_crossing_of_each_level():

@@ -22,15 +22,15 @@ MPP = 0.0625
 
 def building(res: float, w_m: float = 8.0, h_m: float = 5.0, outside_free: bool = False) -> np.ndarray:
     """Grey image (254 free, 0 wall, 205 unknown) of a w×h m building with a dividing wall and a door."""
-    W, H = int(round(w_m / res)), int(round(h_m / res))
-    m = int(round(0.5 / res))  # 0.5 m of outside around the building
+    W, H = round(w_m / res), round(h_m / res)
+    m = round(0.5 / res)  # 0.5 m of outside around the building
     img = np.full((H + 2 * m, W + 2 * m), 254 if outside_free else 205, np.uint8)
-    wall = max(1, int(round(0.1 / res)))
+    wall = max(1, round(0.1 / res))
     img[m : m + H, m : m + W] = 0
     img[m + wall : m + H - wall, m + wall : m + W - wall] = 254
     c = m + W // 2
     img[m : m + H, c : c + wall] = 0
-    img[m + H // 3 : m + H // 3 + int(round(1.0 / res)), c : c + wall] = 254  # a 1 m door
+    img[m + H // 3 : m + H // 3 + round(1.0 / res), c : c + wall] = 254  # a 1 m door
     return img
 
 
@@ -125,7 +125,7 @@ def test_free_outside_is_the_largest_region_unless_the_border_option_or_a_mask_s
     def start_inside(source) -> float:
         w = rasterize(next(iter(source)), MPP, 0.2 / MPP)
         inside = np.zeros_like(w.grid, bool)
-        pad = 8 + int(round((60 + 10) * 0.05 / MPP))
+        pad = 8 + round((60 + 10) * 0.05 / MPP)
         inside[pad:-pad, pad:-pad] = True
         return float((w.start_mask & inside).sum()) / max(int(w.start_mask.sum()), 1)
 

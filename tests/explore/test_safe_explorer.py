@@ -11,7 +11,6 @@ from sensemap_bench.explore.safe_explorer import SafeSenseMapExplorer
 from sensemap_bench.explore.sensemap_explorer import GroundTruthPredictor, SenseMapExplorer
 from sensemap_bench.world.lidar import Lidar
 from sensemap_bench.world.types import Pose
-
 from tests.explore.conftest import make_world
 
 
@@ -28,9 +27,9 @@ def always_obstacle(onehot: np.ndarray) -> np.ndarray:
     return np.ones(onehot.shape[1:], np.float32)
 
 
-def episode(world, explorer, settings=EpisodeSettings(max_time_s=900)):
-    return run_episode(world, explorer, Lidar(beams=180, range_px=24, seed=3), Pose(15.5, 50.5, 0.0), settings,
-                       keep_maps=False)
+def episode(world, explorer, settings: EpisodeSettings | None = None):
+    return run_episode(world, explorer, Lidar(beams=180, range_px=24, seed=3), Pose(15.5, 50.5, 0.0),
+                       settings or EpisodeSettings(max_time_s=900), keep_maps=False)
 
 
 def test_safe_reaches_frontier_coverage_where_sensemap_stops_early():

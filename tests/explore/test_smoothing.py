@@ -14,7 +14,7 @@ def test_shortcut_of_a_staircase_is_one_straight_drive_in_the_open():
     path = astar(passable, (2, 2), (30, 14))  # 28 rows, 12 cols: a staircase on the grid
     keep = shortcut(passable, path.cells)
     assert keep[0] == 0 and keep[-1] == len(path.cells) - 1 and len(keep) == 2
-    pts = lambda cells: np.stack([cells[:, 1] + 0.5, cells[:, 0] + 0.5], axis=1)  # noqa: E731
+    pts = lambda cells: np.stack([cells[:, 1] + 0.5, cells[:, 0] + 0.5], axis=1)
     m = MotionModel(0.5, 1.0)
     _, turn_grid = m.path_times(pts(path.cells), 0.05, start_theta=None)
     _, turn_short = m.path_times(pts(path.cells[keep]), 0.05, start_theta=None)

@@ -32,10 +32,9 @@ def test_training_keys_are_logged_by_the_evaluation():
 
 
 def test_exploration_keys_are_the_explore_summary():
-    from sensemap_bench.explore.metrics import SUMMARY_KEYS
-
     from sensemap_bench.explore.coverage_times import time_keys
     from sensemap_bench.explore.efficiency import EFFICIENCY_KEYS
+    from sensemap_bench.explore.metrics import SUMMARY_KEYS
 
     logged = {f"{k}_mean" for k in (*SUMMARY_KEYS, *time_keys(), "coverage_auc", *EFFICIENCY_KEYS)} | {"episodes"}
     logged |= {f"{k}_n" for k in time_keys()}
