@@ -10,6 +10,7 @@ defaults:
   - loss: mse
   - trainer: cpu
   - explorer: frontier
+  - predictor: torch
   - task: train
   - experiment: null
 

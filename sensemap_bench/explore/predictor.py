@@ -18,28 +18,26 @@ from typing import Any
 
 import cv2
 import numpy as np
+from scipy.special import expit
 
 log = logging.getLogger(__name__)
 
 
 class ModelPredictor:
-    """Wraps a ``MapPredictor``: numpy in, numpy out, CPU, no grad, one crop at a time."""
+    """Wraps a ``MapPredictor``: numpy in, numpy out, one crop at a time, in its deployed form
+    (``models.deploy``: backend, precision, threads; the torch default is BN-folded, channels_last)."""
 
-    def __init__(self, model, input_px: int, device: str = "cpu", threads: int | None = 1):
-        import torch
+    def __init__(self, model, input_px: int, device: str = "cpu", threads: int | None = 1,
+                 deploy=None, calibration=None):
+        from sensemap_bench.models.deploy import DeploySettings
+        from sensemap_bench.models.deploy import deploy as deployed
 
-        from sensemap_bench.models.inference import prepare_for_inference
-
-        if threads:
-            torch.set_num_threads(int(threads))
-        # eval + batch norm folded into the convs + channels_last: the deployed form
-        self.model = prepare_for_inference(model.to(device).eval())
+        self.runtime = deployed(model.eval(), int(input_px), deploy or DeploySettings(threads=threads),
+                                calibration, device=device)
         self.input_px = int(input_px)
         self.device = device
 
     def __call__(self, onehot: np.ndarray) -> np.ndarray:
-        import torch
-
         if onehot.ndim != 3 or onehot.shape[0] != 3:
             raise ValueError(f"ModelPredictor: expected a (3, H, W) one-hot crop, got {onehot.shape}")
         side = onehot.shape[1:]
@@ -47,10 +45,8 @@ class ModelPredictor:
         if side != (self.input_px, self.input_px):
             x = cv2.resize(np.ascontiguousarray(onehot.transpose(1, 2, 0)), (self.input_px, self.input_px),
                            interpolation=cv2.INTER_NEAREST).transpose(2, 0, 1)
-        with torch.inference_mode():
-            t = torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32))[None].to(self.device)
-            t = t.contiguous(memory_format=torch.channels_last)
-            p = torch.sigmoid(self.model(t).float())[0, 0].cpu().numpy()
+        logits = self.runtime(np.ascontiguousarray(x, dtype=np.float32)[None])[0, 0]
+        p = expit(logits)
         if p.shape != side:
             p = cv2.resize(p, (side[1], side[0]), interpolation=cv2.INTER_LINEAR)
         return p.astype(np.float32)
@@ -101,7 +97,7 @@ def _strip_state(state: Mapping[str, Any]) -> dict:
 
 def load_predictor(run_id: str | None = None, checkpoint: str | Path | None = None,
                    tracking_uri: str | None = None, model_cfg: Mapping | None = None,
-                   device: str = "cpu") -> ModelPredictor:
+                   device: str = "cpu", deploy=None) -> ModelPredictor:
     """A ``ModelPredictor`` from an MLflow training run or a Lightning checkpoint (module docstring)."""
     import torch
     import yaml
@@ -147,4 +143,6 @@ def load_predictor(run_id: str | None = None, checkpoint: str | Path | None = No
                          f"unexpected {list(unexpected[:3])} (a checkpoint of another model?)")
     size = _input_px(full_cfg, mcfg, hparams)
     log.info("predictor %s from %s, input %d px", mcfg.get("name", mcfg["_target_"]), path, size)
-    return ModelPredictor(model, size, device=device)
+    from sensemap_bench.models.deploy import run_calibration
+
+    return ModelPredictor(model, size, device=device, deploy=deploy, calibration=run_calibration(full_cfg, size, deploy))

@@ -10,7 +10,9 @@ What is rebuilt from the source run: its resolved config (artifact ``config/conf
 dataset, seed) and its checkpoint (artifact ``checkpoints/best.ckpt``, else the local file in its
 ``checkpoint_dir`` tag; ``task.checkpoint=last`` for the last one). What comes from this command:
 ``pretrained`` (ImageNet or seeded random LPIPS/FID backbones; the run is tagged ``weights``
-accordingly), ``trainer.test.*`` (LPIPS/FID on or off, latency repetitions) and the device.
+accordingly), ``trainer.test.*`` (LPIPS/FID on or off, latency repetitions), the device, and
+``predictor.*``: the model is evaluated (and its latency timed) in its deployed form, e.g.
+``predictor.backend=onnxruntime predictor.precision=int8`` (tags ``predictor_backend/precision/threads``).
 """
 
 from __future__ import annotations
@@ -74,6 +76,21 @@ def model_state(ckpt_path: Path) -> dict:
     return model
 
 
+def deployed_model(model, datamodule, cfg: DictConfig):
+    """The model as ``cfg.predictor`` deploys it (backend, precision, threads; int8 calibrated on the
+    source run's training crops), and the tags that say so."""
+    from sensemap_bench.models.deploy import DeployedModel, DeploySettings, calibration_crops, deploy
+
+    settings = DeploySettings.from_cfg(cfg.get("predictor"))
+    datamodule.setup()
+    size = datamodule.image_size
+    runtime = deploy(model, size, settings,
+                     lambda: calibration_crops(datamodule.root, settings.calibration_crops, (size, size)))
+    tags = {"predictor_backend": runtime.backend, "predictor_precision": runtime.precision,
+            "predictor_threads": runtime.threads}
+    return DeployedModel(model, runtime), tags
+
+
 def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, float]:
     from sensemap_bench.models import build_model
     from sensemap_bench.tasks.train import build_datamodule, eval_settings, pretrained_flag
@@ -91,6 +108,7 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, float]:
         model = build_model(scfg.model)
         model.load_state_dict(model_state(ckpt), strict=True)
         datamodule = build_datamodule(scfg)
+        model, deployed_tags = deployed_model(model, datamodule, cfg)
         pretrained = pretrained_flag(cfg)
         base = eval_settings(cfg)
         settings = EvalSettings(**{**base.__dict__, "pretrained": pretrained, "seed": int(scfg.seed)})
@@ -103,6 +121,7 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, float]:
         source_run_id=run_id,
         source_checkpoint=which,
         weights=weights_tag(pretrained),
+        **deployed_tags,
         **{"mlflow.runName": f"evaluate-{source.data.tags.get('mlflow.runName', run_id)}"},
     )
     tracked.set_tags(tags)

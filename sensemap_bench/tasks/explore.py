@@ -165,7 +165,7 @@ _STATE: dict[str, Any] = {}
 
 
 def _init_worker(explorer_cfg: dict, ws: WorldSettings, settings: EpisodeSettings, pred_src: dict | None,
-                 tracking_uri: str | None) -> None:
+                 tracking_uri: str | None, deploy=None) -> None:
     import torch
 
     torch.set_num_threads(1)
@@ -173,7 +173,7 @@ def _init_worker(explorer_cfg: dict, ws: WorldSettings, settings: EpisodeSetting
     if pred_src and not pred_src.get("oracle"):
         from sensemap_bench.explore.predictor import load_predictor
 
-        _STATE["predictor"] = load_predictor(tracking_uri=tracking_uri, **pred_src)
+        _STATE["predictor"] = load_predictor(tracking_uri=tracking_uri, deploy=deploy, **pred_src)
 
 
 def _run_one(job: tuple) -> EpisodeResult:
@@ -188,11 +188,14 @@ def _run_one(job: tuple) -> EpisodeResult:
 
 def run_episodes(jobs: list[tuple], explorer_cfg: dict, ws: WorldSettings, settings: EpisodeSettings,
                  pred_src: dict | None, tracking_uri: str | None, workers: int, progress: bool = True,
-                 desc: str = "explore") -> list[EpisodeResult]:
-    """All episodes, in job order, over ``workers`` processes, with a progress bar."""
+                 desc: str = "explore", deploy=None) -> list[EpisodeResult]:
+    """All episodes, in job order, over ``workers`` processes, with a progress bar. An exported
+    predictor (``deploy.backend`` other than torch) is exported once here, before the workers start."""
     from tqdm import tqdm
 
-    init = (explorer_cfg, ws, settings, pred_src, tracking_uri)
+    init = (explorer_cfg, ws, settings, pred_src, tracking_uri, deploy)
+    if workers > 1 and deploy is not None and deploy.backend != "torch" and pred_src and not pred_src.get("oracle"):
+        _init_worker(*init)  # fills the on-disk export cache the workers read
     bar = tqdm(total=len(jobs), desc=desc, disable=not progress, dynamic_ncols=True)
     results = []
     if workers <= 1:
@@ -232,11 +235,19 @@ def run(cfg: DictConfig, tracked) -> dict[str, float]:
     if cfg.explorer.get("predictor") is not None:
         pred_src = resolve_predictor_source(cfg.explorer, uri)
     explorer_cfg = OmegaConf.to_container(cfg.explorer, resolve=True)
+    deploy = None
+    if pred_src and not pred_src.get("oracle"):
+        from sensemap_bench.models.deploy import DeploySettings, choose_precision, choose_threads
+
+        deploy = DeploySettings.from_cfg(cfg.get("predictor"), workers=int(t.workers))
+        deploy_tags = {"backend": deploy.backend, "precision": choose_precision(deploy),
+                         "threads": choose_threads(deploy)}
     tracked.set_tags({"explorer": name, "maps": len(worlds), "starts": int(t.starts),
-                      **({f"predictor_{k}": v for k, v in pred_src.items()} if pred_src else {})})
+                      **({f"predictor_{k}": v for k, v in pred_src.items()} if pred_src else {}),
+                      **({f"predictor_{k}": v for k, v in deploy_tags.items()} if deploy else {})})
     t0 = time.perf_counter()
     results = run_episodes(jobs, explorer_cfg, ws, settings, pred_src, uri, int(t.workers),
-                           progress=bool(t.get("progress", True)), desc=f"explore {name}")
+                           progress=bool(t.get("progress", True)), desc=f"explore {name}", deploy=deploy)
     wall = time.perf_counter() - t0
 
     rows = [dict(r.row(), start_index=i % int(t.starts)) for i, r in enumerate(results)]

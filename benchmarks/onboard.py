@@ -1,0 +1,388 @@
+"""Onboard benchmark: SenseMapNet as a robot runs it (backend × precision), its quality cost, and the
+price of the prediction rate in exploration.
+
+    .venv/bin/python benchmarks/onboard.py [--quick] [--models sensemapnet sensemapnet_large]
+        [--skip-explore] [--out reports/bench/onboard.json]
+
+Per model, at 640² and at the demo input size (64², the ``experiment=demo`` crops read at 64), on
+``--threads`` intra-op threads (default 1: the most stable figure on a shared machine):
+
+* ``latency_ms[_demo].<model>.<backend>.<precision>``: median wall time of one batch-1 prediction,
+  all variants timed by ``timing.interleaved`` (equal warm-up and repeats, round-robin);
+  ``cpu_ms[_demo]...`` the best thread CPU time of the same calls (onnxruntime runs on the calling
+  thread at one thread). Variants: ``torch.fp32_eager`` (the plain model in eval mode: the
+  reference), ``torch.fp32`` (deployed: BN folded, conv+ReLU fused, channels_last), ``torch.bf16``
+  (only where ``hardware.fast_bf16()``; elsewhere it is emulated, listed in ``skipped``),
+  ``onnxruntime.fp32`` and ``onnxruntime.int8`` (static QDQ, calibrated on training crops).
+* ``speedup[_demo].<model>.<backend>.<precision>`` = fp32_eager latency / variant latency (same run),
+  ``cpu_speedup...`` on thread CPU time.
+* ``ssim_delta[_demo]`` / ``iou_delta[_demo]``: SSIM and obstacle IoU on the unobserved pixels of the
+  variant's prediction against the test split's ground truth, minus torch fp32's. Weights: a
+  SenseMapNet trained at demo scale (the store's latest finished demo run, else ``--train-steps``
+  quick steps on a freshly built demo dataset; ``weights`` says which). At 640 the same weights run on
+  the demo test crops upscaled 5× (nearest), so the 640 deltas measure each backend's numeric
+  fidelity on real inputs, not a 640-trained model's quality.
+* ``peak_rss_mb[_demo]...``: peak resident memory of this process during one call of the variant
+  (``VmHWM`` after resetting it), which includes everything already loaded.
+* ``table6_paper_hours.<backend>``: projected CPU hours of Table 6 at the paper preset (10 maps × 50
+  starts, ``--paper-steps`` steps an episode, one prediction a step at 640²) with the backend's fastest
+  precision whose SSIM stays within 0.01: episodes × steps × (latency + non-model step time, measured
+  here on a 640² map: scan, fusion, planning) / 3600 s.
+* ``predict_every``: demo-scale exploration (SenseMap explorer, 128-px crop) with the deployed
+  predictor at ``predict_every`` 1, 2, 4, 8 (input 64) and at input 128 (``predict_every`` 1, 4):
+  per setting mean exploration time (simulated, Table 6), time with compute, coverage ρ, RA,
+  predictions, model ms per prediction and wall seconds, over the same maps and starts.
+
+Records ``hardware.cpu_summary()``, ``timing.settings`` and the load average at start and end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from timing import interleaved, peak_rss_mb, settings
+
+from sensemap_bench.hardware import cpu_summary, fast_bf16
+from sensemap_bench.models import build_model
+from sensemap_bench.models.deploy import DeploySettings, deploy
+
+DEMO_PX = 64  # experiment=demo: 128-px crops read at 64 (conf/experiment/demo.yaml)
+BIG_PX = 640  # the paper's 2L crop
+SSIM_TOL = 0.01  # issue 20: a faster form counts only with SSIM within 0.01 of torch fp32
+PAPER_EPISODES = 10 * 50  # paper Table 6: 10 test maps × 50 starts (conf/task/explore.yaml)
+log = logging.getLogger("onboard")
+
+
+# --------------------------------------------------------------------------- machine helpers
+
+
+def reset_peak_rss() -> None:
+    """Linux: writing 5 to clear_refs resets VmHWM (the peak RSS) to the current RSS."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+    except OSError:
+        pass
+
+
+def vm_hwm_mb() -> float:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024.0
+    return peak_rss_mb()
+
+
+# --------------------------------------------------------------------------- weights and data
+
+
+def compose(overrides: list[str]):
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    from sensemap_bench.config import conf_dir
+
+    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
+        return hydra_compose("config", overrides=overrides)
+
+
+def stored_demo_run(model: str):
+    """(state_dict, run id) of the latest finished demo training run of ``model``, else None."""
+    try:
+        from mlflow.tracking import MlflowClient
+
+        from sensemap_bench.tracking.store import resolve_tracking_uri
+        from sensemap_bench.train.checkpoints import load_model_weights
+
+        client = MlflowClient(tracking_uri=resolve_tracking_uri(None, ROOT))
+        exps = [e.experiment_id for e in client.search_experiments()]
+        runs = client.search_runs(exps, f"tags.task = 'train' and tags.model = '{model}' and tags.scale = 'demo' "
+                                  "and attributes.status = 'FINISHED'", order_by=["attributes.start_time DESC"],
+                                  max_results=1)
+        if not runs:
+            return None
+        with tempfile.TemporaryDirectory() as tmp:
+            path = client.download_artifacts(runs[0].info.run_id, "checkpoints/best.ckpt", tmp)
+            state = load_model_weights(Path(path))
+        return {k[len("model."):]: v for k, v in state.items() if k.startswith("model.")}, runs[0].info.run_id
+    except Exception as exc:  # noqa: BLE001 - no store or no run: train quickly instead
+        log.warning("no stored demo run of %s usable (%s)", model, exc)
+        return None
+
+
+def demo_data(samples: int, folder: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(train x, train y, test x, test y) at 64 px from a demo-preset dataset of ``samples`` crops."""
+    from sensemap_bench.data.builder import build_dataset
+    from sensemap_bench.data.datamodule import SenseMapDataset
+
+    cfg = compose(["experiment=demo", "dataset=procedural", f"dataset.samples={samples}",
+                   f"paths.datasets={folder}", "dataset.workers=1"])
+    root = build_dataset(cfg, progress=False).path
+
+    def load(split):
+        ds = SenseMapDataset(root, split, resize=DEMO_PX)
+        pairs = [ds[i] for i in range(len(ds))]
+        return np.stack([p[0].numpy() for p in pairs]), np.stack([p[1].numpy() for p in pairs])
+
+    return (*load("train"), *load("test"))
+
+
+def quick_train(model: torch.nn.Module, x: np.ndarray, y: np.ndarray, steps: int, seed: int = 0) -> None:
+    """``steps`` Adam steps (batch 8, lr 1e-3) of the paper's Eq. 3 MSE on sigmoid(logits)."""
+    g = np.random.default_rng(seed)
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    model.train()
+    for _ in range(steps):
+        idx = g.choice(len(x), size=min(8, len(x)), replace=False)
+        xb, yb = torch.from_numpy(x[idx]), torch.from_numpy(y[idx])
+        loss = torch.mean((torch.sigmoid(model(xb)) - yb) ** 2)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    model.eval()
+
+
+def upscale(a: np.ndarray, size: int) -> np.ndarray:
+    k = size // a.shape[-1]
+    return np.repeat(np.repeat(a, k, axis=-2), k, axis=-1)
+
+
+# --------------------------------------------------------------------------- variants
+
+
+def variants(model: torch.nn.Module, size: int, calib: np.ndarray, threads: int, skipped: list[str]) -> dict:
+    """name -> batch-1 callable (numpy in, logits out) for every backend × precision worth timing."""
+    torch.set_num_threads(threads)
+    eager = model.eval()
+
+    def eager_fn(x: np.ndarray) -> np.ndarray:
+        with torch.inference_mode():
+            return eager(torch.from_numpy(x)).numpy()
+
+    out = {"torch.fp32_eager": eager_fn}
+    for backend, precision in (("torch", "fp32"), ("torch", "bf16"), ("onnxruntime", "fp32"), ("onnxruntime", "int8")):
+        if precision == "bf16" and not fast_bf16():
+            skipped.append(f"torch.bf16 at {size}: hardware.fast_bf16() is false here (bf16 emulated)")
+            continue
+        t0 = time.perf_counter()
+        out[f"{backend}.{precision}"] = deploy(model, size, DeploySettings(backend=backend, precision=precision,
+                                                                           threads=threads, calibration_crops=len(calib)),
+                                               calibration=calib)
+        log.info("  %s.%s at %d ready in %.0f s", backend, precision, size, time.perf_counter() - t0)
+    return out
+
+
+def quality(fn, x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """(SSIM, obstacle IoU on unobserved pixels) of ``fn``'s predictions over a test set."""
+    from sensemap_bench.metrics.map_scores import confusion_counts, unobserved_mask
+    from sensemap_bench.metrics.ssim import ssim
+
+    probs = torch.from_numpy(np.concatenate([1.0 / (1.0 + np.exp(-fn(x[i:i + 1]).astype(np.float64)))
+                                             for i in range(len(x))])).float()
+    xt, yt = torch.from_numpy(x), torch.from_numpy(y)
+    return float(ssim(probs, yt)), confusion_counts(probs, yt, unobserved_mask(xt)).iou
+
+
+def bench_size(res: dict, name: str, model, size: int, calib, xq, yq, threads: int, repeats: int,
+               warmup: int, suffix: str, skipped: list[str]) -> None:
+    fns = variants(model, size, calib, threads, skipped)
+    probe = np.ascontiguousarray(xq[:1])
+    for v, fn in fns.items():
+        reset_peak_rss()
+        fn(probe)
+        res.setdefault(f"peak_rss_mb{suffix}", {}).setdefault(name, {})[v] = round(vm_hwm_mb(), 1)
+    t = interleaved({v: (lambda fn=fn: fn(probe)) for v, fn in fns.items()}, repeats=repeats, warmup=warmup)
+    ref = t["torch.fp32_eager"]
+    q_ref = quality(fns["torch.fp32"], xq, yq)
+    for v, tv in t.items():
+        backend, precision = v.split(".", 1)
+        for key, val in ((f"latency_ms{suffix}", tv.median_ms), (f"cpu_ms{suffix}", tv.cpu_best_ms),
+                         (f"speedup{suffix}", ref.median_ms / tv.median_ms),
+                         (f"cpu_speedup{suffix}", ref.cpu_best_ms / tv.cpu_best_ms)):
+            res.setdefault(key, {}).setdefault(name, {}).setdefault(backend, {})[precision] = round(val, 3)
+        q = q_ref if v == "torch.fp32" else quality(fns[v], xq, yq)
+        for key, val in ((f"ssim_delta{suffix}", q[0] - q_ref[0]), (f"iou_delta{suffix}", q[1] - q_ref[1])):
+            res.setdefault(key, {}).setdefault(name, {}).setdefault(backend, {})[precision] = round(val, 5)
+        res.setdefault(f"max_abs_logit_diff{suffix}", {}).setdefault(name, {})[v] = round(
+            float(np.abs(tv.last - ref.last).max()), 6)
+    res.setdefault(f"quality_fp32{suffix}", {})[name] = {"ssim": round(q_ref[0], 5), "iou_unobserved": round(q_ref[1], 5),
+                                                         "test_crops": len(xq)}
+    res.setdefault("timing", {})[f"{name}{suffix or '_640'}"] = settings(t)
+    print(f"  {name} {size}px: " + ", ".join(f"{v} {tv.median_ms:.0f} ms (cpu {tv.cpu_best_ms:.0f})"
+                                             for v, tv in t.items()), flush=True)
+
+
+# --------------------------------------------------------------------------- Table 6
+
+
+def step_ms_640(steps: int) -> float:
+    """Non-model time of one SenseMap-explorer step on a 640² map (scan, fusion, planning), ms."""
+    from explore import _Slow, fit_square
+
+    from sensemap_bench.explore.episode import EpisodeSettings, run_episode
+    from sensemap_bench.explore.sensemap_explorer import GroundTruthPredictor, SenseMapExplorer
+    from sensemap_bench.world.lidar import Lidar
+
+    world = fit_square("office", 0, 3, BIG_PX)
+    start = world.sample_start(np.random.default_rng(2))
+    run_episode(world, SenseMapExplorer(GroundTruthPredictor(world.grid), crop_px=BIG_PX), Lidar(beams=720, range_px=180),
+                start, EpisodeSettings(max_steps=3), keep_maps=False)  # warm-up (numba)
+    ex = SenseMapExplorer(_Slow(GroundTruthPredictor(world.grid)), crop_px=BIG_PX)
+    r = run_episode(world, ex, Lidar(beams=720, range_px=180), start, EpisodeSettings(max_steps=steps), keep_maps=False)
+    return 1e3 * (r.wall_s - r.timings["prediction_s"]) / max(r.steps, 1)
+
+
+def table6_hours(res: dict, model: str, step_ms: float, paper_steps: int) -> None:
+    lat, ssim_d = res["latency_ms"][model], res["ssim_delta"][model]
+    out, chosen = {}, {}
+    for backend, by_prec in lat.items():
+        ok = {p: ms for p, ms in by_prec.items() if p != "fp32_eager" and abs(ssim_d[backend][p]) <= SSIM_TOL}
+        if backend == "torch":
+            ok["fp32_eager"] = by_prec["fp32_eager"]
+        p = min(ok, key=ok.get)
+        out[backend] = round(PAPER_EPISODES * paper_steps * (ok[p] + step_ms) / 3.6e6, 1)
+        chosen[backend] = p
+    res["table6_paper_hours"], res["table6_precision"] = out, chosen
+    res["table6_paper_hours_torch_fp32_eager"] = round(PAPER_EPISODES * paper_steps * (lat["torch"]["fp32_eager"] + step_ms) / 3.6e6, 1)
+
+
+# --------------------------------------------------------------------------- predict_every study
+
+
+def predict_every_study(model, res: dict, settings_: DeploySettings, episodes: int, max_time_s: float) -> None:
+    from sensemap_bench.explore.episode import EpisodeSettings, run_episode
+    from sensemap_bench.explore.predictor import ModelPredictor
+    from sensemap_bench.explore.sensemap_explorer import SenseMapExplorer
+    from sensemap_bench.world.lidar import Lidar
+    from sensemap_bench.world.procedural import generate
+    from sensemap_bench.world.raster import rasterize
+
+    mpp, radius = 0.0625, 0.2 / 0.0625  # experiment=demo world (conf/world/default.yaml)
+    kinds = ["office", "apartment", "hospital", "apartment"]
+    worlds = [rasterize(generate(kinds[i % 4], 7, i), mpp, radius) for i in range(episodes)]
+    grid = [(64, 1), (64, 2), (64, 4), (64, 8), (128, 1), (128, 4)]
+    preds = {px: ModelPredictor(model, px, deploy=settings_) for px in {g[0] for g in grid}}
+    table = {}
+    for px, k in grid:
+        rows = []
+        for i, w in enumerate(worlds):
+            ex = SenseMapExplorer(preds[px], crop_px=128, predict_every=k, w_prob=10.0)
+            r = run_episode(w, ex, Lidar(beams=720, range_px=64, seed=i), w.sample_start(np.random.default_rng(i)),
+                            EpisodeSettings(max_time_s=max_time_s), keep_maps=False)
+            rows.append(r)
+        key = f"input{px}_every{k}"
+        pred_s = sum(r.timings["prediction_s"] for r in rows)
+        n_pred = sum(r.predictions for r in rows)
+        table[key] = {
+            "input_px": px, "predict_every": k, "episodes": len(rows),
+            "exploration_time_s": round(float(np.mean([r.sim_time_s for r in rows])), 1),
+            "time_with_compute_s": round(float(np.mean([r.time_with_compute_s for r in rows])), 1),
+            "coverage": round(float(np.mean([r.coverage for r in rows])), 4),
+            "ra": round(float(np.mean([r.ra for r in rows])), 4),
+            "steps": round(float(np.mean([r.steps for r in rows])), 1),
+            "predictions": round(n_pred / len(rows), 1),
+            "prediction_ms": round(1e3 * pred_s / max(n_pred, 1), 2),
+            "model_s_per_episode": round(pred_s / len(rows), 2),
+            "wall_s_per_episode": round(float(np.mean([r.wall_s for r in rows])), 2),
+        }
+        print(f"  predict_every {key}: {table[key]}", flush=True)
+    res["predict_every"] = table
+    res["predict_every_settings"] = {"backend": settings_.backend, "precision": settings_.precision,
+                                     "threads": settings_.threads, "max_time_s": max_time_s,
+                                     "maps": [w.map_id for w in worlds], "crop_px": 128, "w_prob": 10.0}
+
+
+# --------------------------------------------------------------------------- main
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="few repeats, few test crops, 1 explore episode")
+    ap.add_argument("--models", nargs="+", default=["sensemapnet"], choices=["sensemapnet", "sensemapnet_large"])
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--samples", type=int, default=240, help="demo dataset size when no stored run is used")
+    ap.add_argument("--train-steps", type=int, default=150)
+    ap.add_argument("--paper-steps", type=int, default=2000, help="steps per paper-preset episode (issue 20 estimate)")
+    ap.add_argument("--skip-explore", action="store_true")
+    ap.add_argument("--out", type=Path, default=ROOT / "reports" / "bench" / "onboard.json")
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    for noisy in ("sensemap_bench", "hydra", "numba"):
+        logging.getLogger(noisy).setLevel(logging.WARNING)
+    os.environ.setdefault("SENSEMAP_CACHE", str(ROOT / ".cache"))
+    torch.set_num_threads(args.threads)
+    t_start = time.perf_counter()
+    res: dict = {"quick": args.quick, "threads": args.threads, "cpu": cpu_summary(),
+                 "loadavg_1m_start": round(os.getloadavg()[0], 2), "ssim_tol": SSIM_TOL, "skipped": []}
+    n_test, n_calib = (4, 8) if args.quick else (24, 32)
+    n_test_640, n_calib_640 = (2, 4) if args.quick else (6, 8)
+    repeats, warmup = (3, 1) if args.quick else (5, 1)
+    with tempfile.TemporaryDirectory(prefix="bench-onboard-") as tmp:
+        xtr, ytr, xte, yte = demo_data(args.samples, Path(tmp))
+    res["demo_data"] = {"train": len(xtr), "test": len(xte), "samples": args.samples}
+    g = np.random.default_rng(0)
+    calib = xtr[g.permutation(len(xtr))[:n_calib]]
+    xq, yq = xte[:n_test], yte[:n_test]
+    trained = {}
+    for name in args.models:
+        cfg = dict(compose(["experiment=demo", f"model={name}"]).model)
+        cfg["img_size"] = DEMO_PX
+        torch.manual_seed(0)
+        model = build_model(cfg)
+        stored = stored_demo_run(name)
+        if stored is not None:
+            model.load_state_dict(stored[0])
+            res.setdefault("weights", {})[name] = f"run {stored[1]}"
+        else:
+            t0 = time.perf_counter()
+            quick_train(model, xtr, ytr, args.train_steps)
+            res.setdefault("weights", {})[name] = f"quick-trained {args.train_steps} steps on {len(xtr)} demo crops"
+            res.setdefault("train_seconds", {})[name] = round(time.perf_counter() - t0, 1)
+        model.eval()
+        trained[name] = model
+        print(f"{name}: {res['weights'][name]}", flush=True)
+        bench_size(res, name, model, DEMO_PX, calib, xq, yq, args.threads, 2 * repeats, warmup, "_demo", res["skipped"])
+        bench_size(res, name, model, BIG_PX, upscale(calib[:n_calib_640], BIG_PX), upscale(xq[:n_test_640], BIG_PX),
+                   upscale(yq[:n_test_640], BIG_PX), args.threads, repeats, warmup, "", res["skipped"])
+    res["step_ms_640_non_model"] = round(step_ms_640(20 if args.quick else 60), 2)
+    res["paper_steps_per_episode"] = args.paper_steps
+    res["paper_episodes"] = PAPER_EPISODES
+    table6_hours(res, "sensemapnet" if "sensemapnet" in trained else args.models[0], res["step_ms_640_non_model"],
+                 args.paper_steps)
+    first = "sensemapnet" if "sensemapnet" in trained else args.models[0]
+    sp = res["speedup"][first]
+    res["target_3x_met"] = any(p != "fp32_eager" and v >= 3.0 and abs(res["ssim_delta"][first][b][p]) <= SSIM_TOL
+                               for b, by in sp.items() for p, v in by.items())
+    if not args.skip_explore:
+        best_backend = min(res["table6_paper_hours"], key=res["table6_paper_hours"].get)
+        study = DeploySettings(backend=best_backend, precision=res["table6_precision"][best_backend].replace("_eager", ""),
+                               threads=args.threads)
+        predict_every_study(trained[first], res, study, episodes=1 if args.quick else 2,
+                            max_time_s=300.0 if args.quick else 900.0)
+    res["peak_rss_mb_process"] = round(peak_rss_mb(), 1)
+    res["loadavg_1m_end"] = round(os.getloadavg()[0], 2)
+    res["bench_seconds"] = round(time.perf_counter() - t_start, 1)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    tmp_out = args.out.with_suffix(".json.tmp")
+    tmp_out.write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
+    os.replace(tmp_out, args.out)
+    print(json.dumps({k: res[k] for k in ("latency_ms", "cpu_speedup", "ssim_delta", "iou_delta", "table6_paper_hours",
+                                          "target_3x_met")}, indent=1))
+    print(f"wrote {args.out} ({res['bench_seconds']} s)")
+    return res
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,190 @@
+"""Deployed backends (sensemap_bench/models/deploy.py) on a checkpoint trained here for a few steps.
+
+Tolerances: torch fp32 and onnxruntime fp32 run the same graph in the same precision, so their
+obstacle probabilities agree to 1e-4; int8 is an approximation: its probabilities stay within 0.05
+of fp32 on average and its obstacle/free decisions agree on at least 98 % of the pixels where fp32 is
+not in doubt (|p - 0.5| > 0.1; the briefly trained model leaves many pixels near 0.5).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import lightning as L
+import numpy as np
+import onnx
+import pytest
+import torch
+from torch import nn
+from torch.utils.data import DataLoader, TensorDataset
+
+from sensemap_bench.explore.predictor import load_predictor
+from sensemap_bench.models import build_model
+from sensemap_bench.models.base import MapPredictor
+from sensemap_bench.models.deploy import (
+    BackendError,
+    DeployedModel,
+    DeploySettings,
+    choose_precision,
+    choose_threads,
+    deploy,
+)
+from sensemap_bench.train.module import MapPredictionModule
+from sensemap_bench.train.schedule import OptimSettings
+from tests.train.train_helpers import make_tiny_dataset, room_sample
+
+SIZE = 32
+CFG = {"name": "sensemapnet", "_target_": "sensemap_bench.models.sensemapnet.SenseMapNet", "base": 4,
+       "embed_dim": 24, "depth": 4, "num_heads": 2, "mlp_dim": 48, "img_size": SIZE}
+FP32_TOL = 1e-4
+INT8_MEAN_TOL = 0.05
+INT8_MIN_AGREE = 0.98
+
+
+def onehot(obs: np.ndarray) -> np.ndarray:
+    labels = np.where(obs == 0.5, 1, np.where(obs > 0.5, 2, 0))
+    return np.eye(3, dtype=np.float32)[labels].transpose(2, 0, 1)
+
+
+def room_batch(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    pairs = [room_sample(SIZE, rng) for _ in range(n)]
+    return (np.stack([onehot(o) for _, o in pairs]), np.stack([g[None].astype(np.float32) for g, _ in pairs]))
+
+
+@pytest.fixture(scope="session")
+def trained(tmp_path_factory):
+    """(checkpoint path, dataset folder): a tiny SenseMapNet fitted for 30 steps by Lightning."""
+    root = tmp_path_factory.mktemp("deploy")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("SENSEMAP_CACHE", str(root / "cache"))
+    torch.manual_seed(0)
+    x, y = room_batch(32, seed=1)
+    model = build_model(CFG)
+    module = MapPredictionModule(model, nn.BCEWithLogitsLoss(), OptimSettings(), max_epochs=30)
+    trainer = L.Trainer(max_steps=30, accelerator="cpu", logger=False, enable_checkpointing=False,
+                        enable_progress_bar=False, enable_model_summary=False, default_root_dir=str(root))
+    trainer.fit(module, DataLoader(TensorDataset(torch.from_numpy(x), torch.from_numpy(y)), batch_size=8))
+    path = root / "best.ckpt"
+    trainer.save_checkpoint(path)
+    yield path, make_tiny_dataset(root / "data", n_train=12, n_test=4, size=SIZE)
+    mp.undo()
+
+
+def probs(pred, x: np.ndarray) -> np.ndarray:
+    return np.stack([pred(c) for c in x])
+
+
+def test_torch_and_onnxruntime_agree_on_a_trained_checkpoint(trained):
+    path, _ = trained
+    x, _ = room_batch(4, seed=7)
+    ref = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="torch", precision="fp32"))
+    ort = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="onnxruntime"))
+    assert (ref.runtime.label, ort.runtime.label) == ("torch.fp32", "onnxruntime.fp32")
+    p_ref, p_ort = probs(ref, x), probs(ort, x)
+    assert p_ref.std() > 0.05  # trained: not a constant map
+    assert np.abs(p_ort - p_ref).max() <= FP32_TOL
+    # a 2x crop goes through the same resize on both backends
+    big = np.repeat(np.repeat(x[0], 2, axis=1), 2, axis=2)
+    assert np.abs(ort(big) - ref(big)).max() <= FP32_TOL
+
+
+def test_int8_is_calibrated_on_training_crops_and_close_to_fp32(trained):
+    path, data = trained
+    x, _ = room_batch(4, seed=8)
+    ref = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="onnxruntime"))
+    q = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(
+        backend="onnxruntime", precision="int8", calibration_root=str(data), calibration_crops=8))
+    graph = onnx.load(str(q.runtime.path))
+    assert sum(n.op_type == "QuantizeLinear" for n in graph.graph.node) > 10
+    p_ref, p_q = probs(ref, x), probs(q, x)
+    assert 0 < np.abs(p_q - p_ref).mean() <= INT8_MEAN_TOL
+    sure = np.abs(p_ref - 0.5) > 0.1
+    print("int8 vs fp32: mean |dp|", np.abs(p_q - p_ref).mean(), "agree", ((p_q > 0.5) == (p_ref > 0.5))[sure].mean(),
+          "sure share", sure.mean())
+    assert sure.mean() > 0.5 and ((p_q > 0.5) == (p_ref > 0.5))[sure].mean() >= INT8_MIN_AGREE
+    with pytest.raises(BackendError, match="predictor.precision=int8: no training crops"):
+        load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="onnxruntime", precision="int8"))
+
+
+def test_export_is_cached(trained):
+    path, _ = trained
+    a = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="onnxruntime"))
+    stamp = a.runtime.path.stat().st_mtime_ns
+    b = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="onnxruntime"))
+    assert b.runtime.path == a.runtime.path and b.runtime.path.stat().st_mtime_ns == stamp
+
+
+def test_deployed_model_evaluates_like_the_model(trained):
+    from sensemap_bench.train.evaluation import EvalSettings, evaluate_predictor
+
+    path, _ = trained
+    model = build_model(CFG)
+    state = torch.load(path, map_location="cpu", weights_only=False)["state_dict"]
+    model.load_state_dict({k[len("model."):]: v for k, v in state.items() if k.startswith("model.")})
+    x, y = room_batch(8, seed=9)
+    loader = DataLoader(TensorDataset(torch.from_numpy(x), torch.from_numpy(y)), batch_size=4)
+    settings = EvalSettings(pretrained=False, lpips=False, fid=False, latency_reps=1)
+    ref = evaluate_predictor(model, loader, settings)
+    dep = evaluate_predictor(DeployedModel(model, deploy(model, SIZE, DeploySettings(backend="onnxruntime"))),
+                             loader, settings)
+    assert dep["params/total"] == ref["params/total"]
+    for key in ("test/ssim", "test/iou_unobserved"):
+        assert dep[key] == pytest.approx(ref[key], abs=1e-4), key
+
+
+def test_missing_onnxruntime_is_a_clear_error(monkeypatch):
+    monkeypatch.setitem(sys.modules, "onnxruntime", None)  # import fails as if not installed
+    with pytest.raises(BackendError, match=r"^predictor.backend=onnxruntime: onnxruntime is not installed"):
+        deploy(build_model(CFG), SIZE, DeploySettings(backend="onnxruntime"))
+
+
+class NotExportable(MapPredictor):
+    """Leaves torch for numpy in the middle: runs eagerly, cannot become a graph."""
+
+    def __init__(self):
+        super().__init__()
+        self.conv = nn.Conv2d(3, 1, 1)
+
+    def forward(self, x):
+        return self.conv(torch.from_numpy(np.sin(x.numpy())))
+
+
+def test_model_that_does_not_export_is_a_clear_error(tmp_path, monkeypatch):
+    monkeypatch.setenv("SENSEMAP_CACHE", str(tmp_path))
+    model = NotExportable().eval()
+    deploy(model, 8, DeploySettings(backend="torch"))  # fine eagerly
+    with pytest.raises(BackendError, match=r"^predictor.backend=onnxruntime: model NotExportable does not export"):
+        deploy(model, 8, DeploySettings(backend="onnxruntime"))
+    assert not list(tmp_path.rglob("*.onnx"))  # nothing half-written left behind
+
+
+@pytest.mark.parametrize("kw, needle", [
+    ({"backend": "tensorrt"}, "predictor.backend=tensorrt: expected one of torch, onnxruntime"),
+    ({"backend": "onnxruntime", "precision": "bf16"}, "predictor.backend=onnxruntime: precision bf16 is not offered"),
+    ({"backend": "torch", "precision": "int8"}, "predictor.backend=torch: precision int8 is not offered"),
+    ({"precision": "fp8"}, "predictor.precision=fp8: expected one of"),
+    ({"threads": 0}, "predictor.threads"),
+])
+def test_bad_settings_name_the_field(kw, needle):
+    with pytest.raises(BackendError, match=needle):
+        DeploySettings(**kw)
+
+
+def test_precision_and_threads_follow_capability(monkeypatch):
+    import sensemap_bench.hardware as hw
+    from sensemap_bench.models import deploy as dep
+
+    for fast, want in ((True, "bf16"), (False, "fp32")):
+        monkeypatch.setattr(hw, "fast_bf16", lambda fast=fast: fast)
+        assert choose_precision(DeploySettings()) == want
+    assert choose_precision(DeploySettings(precision="fp32")) == "fp32"
+    monkeypatch.setattr(dep, "INT8_AUTO", True)
+    monkeypatch.setattr(dep, "int8_hardware", lambda: True)
+    assert choose_precision(DeploySettings(backend="onnxruntime")) == "int8"
+    monkeypatch.setattr(dep, "int8_hardware", lambda: False)
+    assert choose_precision(DeploySettings(backend="onnxruntime")) == "fp32"
+    monkeypatch.setattr(dep, "usable_cores", lambda: 8)
+    assert choose_threads(DeploySettings(workers=2)) == 4
+    assert choose_threads(DeploySettings(workers=16)) == 1
+    assert choose_threads(DeploySettings(threads=3, workers=2)) == 3
