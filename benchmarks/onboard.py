@@ -20,7 +20,7 @@ Per model, at 640² and at the demo input size (64², the ``experiment=demo`` cr
   variant's prediction against the test split's ground truth, minus torch fp32's. Weights: a
   SenseMapNet trained at demo scale (the store's latest finished demo run, else ``--train-steps``
   quick steps on a freshly built demo dataset; ``weights`` says which). At 640 the same weights run on
-  the demo test crops upscaled 5× (nearest), so the 640 deltas measure each backend's numeric
+  the demo test crops (read at 64) upscaled 10× (nearest), so the 640 deltas measure each backend's numeric
   fidelity on real inputs, not a 640-trained model's quality.
 * ``peak_rss_mb[_demo]...``: peak resident memory of this process during one call of the variant
   (``VmHWM`` after resetting it), which includes everything already loaded.
@@ -133,6 +133,8 @@ def demo_data(samples: int, folder: Path) -> tuple[np.ndarray, np.ndarray, np.nd
 
     def load(split):
         ds = SenseMapDataset(root, split, resize=DEMO_PX)
+        if len(ds) == 0:
+            raise SystemExit(f"onboard: the demo dataset of {samples} samples has no {split} crops; raise --samples")
         pairs = [ds[i] for i in range(len(ds))]
         return np.stack([p[0].numpy() for p in pairs]), np.stack([p[1].numpy() for p in pairs])
 
@@ -227,7 +229,7 @@ def bench_size(res: dict, name: str, model, size: int, calib, xq, yq, threads: i
 # --------------------------------------------------------------------------- Table 6
 
 
-def step_ms_640(steps: int) -> float:
+def step_ms_640(steps: int, side: int = BIG_PX) -> float:
     """Non-model time of one SenseMap-explorer step on a 640² map (scan, fusion, planning), ms."""
     from explore import _Slow, fit_square
 
@@ -235,11 +237,11 @@ def step_ms_640(steps: int) -> float:
     from sensemap_bench.explore.sensemap_explorer import GroundTruthPredictor, SenseMapExplorer
     from sensemap_bench.world.lidar import Lidar
 
-    world = fit_square("office", 0, 3, BIG_PX)
+    world = fit_square("office", 0, 3, side)
     start = world.sample_start(np.random.default_rng(2))
-    run_episode(world, SenseMapExplorer(GroundTruthPredictor(world.grid), crop_px=BIG_PX), Lidar(beams=720, range_px=180),
+    run_episode(world, SenseMapExplorer(GroundTruthPredictor(world.grid), crop_px=side), Lidar(beams=720, range_px=180),
                 start, EpisodeSettings(max_steps=3), keep_maps=False)  # warm-up (numba)
-    ex = SenseMapExplorer(_Slow(GroundTruthPredictor(world.grid)), crop_px=BIG_PX)
+    ex = SenseMapExplorer(_Slow(GroundTruthPredictor(world.grid)), crop_px=side)
     r = run_episode(world, ex, Lidar(beams=720, range_px=180), start, EpisodeSettings(max_steps=steps), keep_maps=False)
     return 1e3 * (r.wall_s - r.timings["prediction_s"]) / max(r.steps, 1)
 
@@ -261,7 +263,8 @@ def table6_hours(res: dict, model: str, step_ms: float, paper_steps: int) -> Non
 # --------------------------------------------------------------------------- predict_every study
 
 
-def predict_every_study(model, res: dict, settings_: DeploySettings, episodes: int, max_time_s: float) -> None:
+def predict_every_study(model, res: dict, settings_: DeploySettings, calib: np.ndarray, episodes: int,
+                        max_time_s: float, out: Path) -> None:
     from sensemap_bench.explore.episode import EpisodeSettings, run_episode
     from sensemap_bench.explore.predictor import ModelPredictor
     from sensemap_bench.explore.sensemap_explorer import SenseMapExplorer
@@ -272,9 +275,13 @@ def predict_every_study(model, res: dict, settings_: DeploySettings, episodes: i
     mpp, radius = 0.0625, 0.2 / 0.0625  # experiment=demo world (conf/world/default.yaml)
     kinds = ["office", "apartment", "hospital", "apartment"]
     worlds = [rasterize(generate(kinds[i % 4], 7, i), mpp, radius) for i in range(episodes)]
-    grid = [(64, 1), (64, 2), (64, 4), (64, 8), (128, 1), (128, 4)]
-    preds = {px: ModelPredictor(model, px, deploy=settings_) for px in {g[0] for g in grid}}
-    table = {}
+    grid = [(64, 1), (64, 4), (128, 1), (64, 2), (64, 8), (128, 4)]  # most telling first (saved as it goes)
+    preds = {px: ModelPredictor(model, px, deploy=settings_, calibration=upscale(calib, px))
+             for px in sorted({g[0] for g in grid})}
+    table = res["predict_every"] = {}
+    res["predict_every_settings"] = {"backend": settings_.backend, "precision": settings_.precision,
+                                     "threads": settings_.threads, "max_time_s": max_time_s,
+                                     "maps": [w.map_id for w in worlds], "crop_px": 128, "w_prob": 10.0}
     for px, k in grid:
         rows = []
         for i, w in enumerate(worlds):
@@ -298,13 +305,18 @@ def predict_every_study(model, res: dict, settings_: DeploySettings, episodes: i
             "wall_s_per_episode": round(float(np.mean([r.wall_s for r in rows])), 2),
         }
         print(f"  predict_every {key}: {table[key]}", flush=True)
-    res["predict_every"] = table
-    res["predict_every_settings"] = {"backend": settings_.backend, "precision": settings_.precision,
-                                     "threads": settings_.threads, "max_time_s": max_time_s,
-                                     "maps": [w.map_id for w in worlds], "crop_px": 128, "w_prob": 10.0}
+        save(res, out)
 
 
 # --------------------------------------------------------------------------- main
+
+
+def save(res: dict, out: Path) -> None:
+    """Atomic write after every section: a run cut short keeps what it measured (``complete`` absent)."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
+    os.replace(tmp, out)
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -316,19 +328,20 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--train-steps", type=int, default=150)
     ap.add_argument("--paper-steps", type=int, default=2000, help="steps per paper-preset episode (issue 20 estimate)")
     ap.add_argument("--skip-explore", action="store_true")
+    ap.add_argument("--episodes", type=int, default=2, help="maps (one start each) per predict_every setting")
+    ap.add_argument("--big", type=int, default=BIG_PX, help="the large input size (640: the paper's 2L)")
     ap.add_argument("--out", type=Path, default=ROOT / "reports" / "bench" / "onboard.json")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     for noisy in ("sensemap_bench", "hydra", "numba"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
-    os.environ.setdefault("SENSEMAP_CACHE", str(ROOT / ".cache"))
     torch.set_num_threads(args.threads)
     t_start = time.perf_counter()
     res: dict = {"quick": args.quick, "threads": args.threads, "cpu": cpu_summary(),
                  "loadavg_1m_start": round(os.getloadavg()[0], 2), "ssim_tol": SSIM_TOL, "skipped": []}
-    n_test, n_calib = (4, 8) if args.quick else (24, 32)
-    n_test_640, n_calib_640 = (2, 4) if args.quick else (6, 8)
-    repeats, warmup = (3, 1) if args.quick else (5, 1)
+    n_test, n_calib = (4, 8) if args.quick else (16, 32)
+    n_test_640, n_calib_640 = (2, 4) if args.quick else (4, 8)
+    repeats, warmup = 3, 1
     with tempfile.TemporaryDirectory(prefix="bench-onboard-") as tmp:
         xtr, ytr, xte, yte = demo_data(args.samples, Path(tmp))
     res["demo_data"] = {"train": len(xtr), "test": len(xte), "samples": args.samples}
@@ -354,9 +367,12 @@ def main(argv: list[str] | None = None) -> dict:
         trained[name] = model
         print(f"{name}: {res['weights'][name]}", flush=True)
         bench_size(res, name, model, DEMO_PX, calib, xq, yq, args.threads, 2 * repeats, warmup, "_demo", res["skipped"])
-        bench_size(res, name, model, BIG_PX, upscale(calib[:n_calib_640], BIG_PX), upscale(xq[:n_test_640], BIG_PX),
-                   upscale(yq[:n_test_640], BIG_PX), args.threads, repeats, warmup, "", res["skipped"])
-    res["step_ms_640_non_model"] = round(step_ms_640(20 if args.quick else 60), 2)
+        save(res, args.out)
+        bench_size(res, name, model, args.big, upscale(calib[:n_calib_640], args.big), upscale(xq[:n_test_640], args.big),
+                   upscale(yq[:n_test_640], args.big), args.threads, repeats, warmup, "", res["skipped"])
+        save(res, args.out)
+    res["big_px"] = args.big
+    res["step_ms_640_non_model"] = round(step_ms_640(20 if args.quick else 60, args.big), 2)
     res["paper_steps_per_episode"] = args.paper_steps
     res["paper_episodes"] = PAPER_EPISODES
     table6_hours(res, "sensemapnet" if "sensemapnet" in trained else args.models[0], res["step_ms_640_non_model"],
@@ -365,19 +381,18 @@ def main(argv: list[str] | None = None) -> dict:
     sp = res["speedup"][first]
     res["target_3x_met"] = any(p != "fp32_eager" and v >= 3.0 and abs(res["ssim_delta"][first][b][p]) <= SSIM_TOL
                                for b, by in sp.items() for p, v in by.items())
+    save(res, args.out)
     if not args.skip_explore:
         best_backend = min(res["table6_paper_hours"], key=res["table6_paper_hours"].get)
         study = DeploySettings(backend=best_backend, precision=res["table6_precision"][best_backend].replace("_eager", ""),
                                threads=args.threads)
-        predict_every_study(trained[first], res, study, episodes=1 if args.quick else 2,
-                            max_time_s=300.0 if args.quick else 900.0)
+        predict_every_study(trained[first], res, study, calib, episodes=args.episodes,
+                            max_time_s=300.0 if args.quick else 600.0, out=args.out)
     res["peak_rss_mb_process"] = round(peak_rss_mb(), 1)
     res["loadavg_1m_end"] = round(os.getloadavg()[0], 2)
     res["bench_seconds"] = round(time.perf_counter() - t_start, 1)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp_out = args.out.with_suffix(".json.tmp")
-    tmp_out.write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
-    os.replace(tmp_out, args.out)
+    res["complete"] = True
+    save(res, args.out)
     print(json.dumps({k: res[k] for k in ("latency_ms", "cpu_speedup", "ssim_delta", "iou_delta", "table6_paper_hours",
                                           "target_3x_met")}, indent=1))
     print(f"wrote {args.out} ({res['bench_seconds']} s)")
