@@ -263,8 +263,11 @@ def table6_hours(res: dict, model: str, step_ms: float, paper_steps: int) -> Non
 # --------------------------------------------------------------------------- predict_every study
 
 
+GRID = [(64, 1), (64, 4), (128, 1), (64, 2), (64, 8), (128, 4)]  # most telling first (saved as it goes)
+
+
 def predict_every_study(model, res: dict, settings_: DeploySettings, calib: np.ndarray, episodes: int,
-                        max_time_s: float, out: Path) -> None:
+                        max_time_s: float, out: Path, grid: list[tuple[int, int]] = GRID) -> None:
     from sensemap_bench.explore.episode import EpisodeSettings, run_episode
     from sensemap_bench.explore.predictor import ModelPredictor
     from sensemap_bench.explore.sensemap_explorer import SenseMapExplorer
@@ -275,7 +278,6 @@ def predict_every_study(model, res: dict, settings_: DeploySettings, calib: np.n
     mpp, radius = 0.0625, 0.2 / 0.0625  # experiment=demo world (conf/world/default.yaml)
     kinds = ["office", "apartment", "hospital", "apartment"]
     worlds = [rasterize(generate(kinds[i % 4], 7, i), mpp, radius) for i in range(episodes)]
-    grid = [(64, 1), (64, 4), (128, 1), (64, 2), (64, 8), (128, 4)]  # most telling first (saved as it goes)
     preds = {px: ModelPredictor(model, px, deploy=settings_, calibration=upscale(calib, px))
              for px in sorted({g[0] for g in grid})}
     table = res["predict_every"] = {}
@@ -329,6 +331,9 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--paper-steps", type=int, default=2000, help="steps per paper-preset episode (issue 20 estimate)")
     ap.add_argument("--skip-explore", action="store_true")
     ap.add_argument("--episodes", type=int, default=2, help="maps (one start each) per predict_every setting")
+    ap.add_argument("--study-grid", default=None,
+                    help="only the predict_every study, for these input:every pairs (e.g. 64:1,64:8), on the "
+                         "same seeded data and weights: shards of the study that can run side by side")
     ap.add_argument("--big", type=int, default=BIG_PX, help="the large input size (640: the paper's 2L)")
     ap.add_argument("--out", type=Path, default=ROOT / "reports" / "bench" / "onboard.json")
     args = ap.parse_args(argv)
@@ -366,6 +371,11 @@ def main(argv: list[str] | None = None) -> dict:
         model.eval()
         trained[name] = model
         print(f"{name}: {res['weights'][name]}", flush=True)
+        if args.study_grid:
+            grid = [tuple(int(v) for v in pair.split(":")) for pair in args.study_grid.split(",")]
+            study = DeploySettings(backend="onnxruntime", precision="fp32", threads=args.threads)
+            predict_every_study(model, res, study, calib, args.episodes, 300.0 if args.quick else 600.0, args.out, grid)
+            return res
         bench_size(res, name, model, DEMO_PX, calib, xq, yq, args.threads, 2 * repeats, warmup, "_demo", res["skipped"])
         save(res, args.out)
         bench_size(res, name, model, args.big, upscale(calib[:n_calib_640], args.big), upscale(xq[:n_test_640], args.big),
