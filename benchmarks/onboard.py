@@ -27,7 +27,8 @@ Per model, at 640² and at the demo input size (64², the ``experiment=demo`` cr
 * ``table6_paper_hours.<backend>``: projected CPU hours of Table 6 at the paper preset (10 maps × 50
   starts, ``--paper-steps`` steps an episode, one prediction a step at 640²) with the backend's fastest
   precision whose SSIM stays within 0.01: episodes × steps × (latency + non-model step time, measured
-  here on a 640² map: scan, fusion, planning) / 3600 s.
+  here on a 640² map: scan, fusion, planning) / 3600 s; ``table6_paper_cpu_hours`` the same with
+  the thread CPU time of a prediction (less inflated by other processes on a shared machine).
 * ``predict_every``: demo-scale exploration (SenseMap explorer, 128-px crop) with the deployed
   predictor at ``predict_every`` 1, 2, 4, 8 (input 64) and at input 128 (``predict_every`` 1, 4):
   per setting mean exploration time (simulated, Table 6), time with compute, coverage ρ, RA,
@@ -257,6 +258,10 @@ def table6_hours(res: dict, model: str, step_ms: float, paper_steps: int) -> Non
         out[backend] = round(PAPER_EPISODES * paper_steps * (ok[p] + step_ms) / 3.6e6, 1)
         chosen[backend] = p
     res["table6_paper_hours"], res["table6_precision"] = out, chosen
+    # the same on thread CPU time: what an otherwise idle core would take (wall medians carry the load)
+    cpu = res["cpu_ms"][model]
+    res["table6_paper_cpu_hours"] = {b: round(PAPER_EPISODES * paper_steps * (cpu[b][p] + step_ms) / 3.6e6, 1)
+                                     for b, p in chosen.items()}
     res["table6_paper_hours_torch_fp32_eager"] = round(PAPER_EPISODES * paper_steps * (lat["torch"]["fp32_eager"] + step_ms) / 3.6e6, 1)
 
 

@@ -38,8 +38,9 @@ log = logging.getLogger(__name__)
 BACKENDS = ("torch", "onnxruntime")
 PRECISIONS = ("auto", "fp32", "bf16", "int8")
 SUPPORTED = {"torch": ("fp32", "bf16"), "onnxruntime": ("fp32", "int8")}
-#: ``auto`` on onnxruntime picks int8 when this is true; false because on the CPUs measured so far
-#: (no VNNI/AMX int8) static int8 was not enough faster to pay for its error (benchmarks/onboard.py).
+#: ``auto`` on onnxruntime picks int8 (on CPUs with int8 dot-product instructions) when this is true.
+#: False: measured only on a CPU without them (2-core Xeon, AVX-512, no VNNI/AMX), where static int8
+#: was 1.15x faster than fp32 at 640² but slower at 64² (benchmarks/onboard.py); ``precision=int8`` opts in.
 INT8_AUTO = False
 #: CPU flags with int8 dot-product instructions (where int8 GEMMs run several times fp32's speed).
 INT8_FLAGS = ("avx512_vnni", "avx_vnni", "amx_int8")
