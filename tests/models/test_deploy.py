@@ -235,6 +235,7 @@ def test_evaluate_task_runs_the_deployed_form(trained):
     model = build_model(CFG)
     state = torch.load(path, map_location="cpu", weights_only=False)["state_dict"]
     model.load_state_dict({k[len("model."):]: v for k, v in state.items() if k.startswith("model.")})
+    model.eval()
     cfg = OmegaConf.create({"predictor": {"backend": "onnxruntime", "precision": "fp32", "threads": 1}})
     wrapped, tags = deployed_model(model, SenseMapDataModule(data, batch_size=2), cfg)
     assert tags == {"predictor_backend": "onnxruntime", "predictor_precision": "fp32", "predictor_threads": 1}
