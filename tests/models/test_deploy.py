@@ -1,0 +1,244 @@
+"""Deployed backends (sensemap_bench/models/deploy.py) on a checkpoint trained here for a few steps.
+
+Tolerances: torch fp32 and onnxruntime fp32 run the same graph in the same precision, so their
+obstacle probabilities agree to 1e-4; int8 is an approximation: its probabilities stay within 0.05
+of fp32 on average and its obstacle/free decisions agree on at least 98 % of the pixels where fp32 is
+not in doubt (|p - 0.5| > 0.1; the briefly trained model leaves many pixels near 0.5).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import onnx
+import pytest
+import torch
+from torch import nn
+from torch.utils.data import DataLoader, TensorDataset
+
+from sensemap_bench.explore.predictor import load_predictor
+from sensemap_bench.models import build_model
+from sensemap_bench.models.base import MapPredictor
+from sensemap_bench.models.deploy import (
+    BackendError,
+    DeployedModel,
+    DeploySettings,
+    choose_precision,
+    choose_threads,
+    deploy,
+)
+from tests.train.train_helpers import make_tiny_dataset, room_sample
+
+SIZE = 32
+CFG = {"name": "sensemapnet", "_target_": "sensemap_bench.models.sensemapnet.SenseMapNet", "base": 4,
+       "embed_dim": 24, "depth": 4, "num_heads": 2, "mlp_dim": 48, "img_size": SIZE}
+FP32_TOL = 1e-4
+INT8_MEAN_TOL = 0.05
+INT8_MIN_AGREE = 0.98
+
+
+def onehot(obs: np.ndarray) -> np.ndarray:
+    labels = np.where(obs == 0.5, 1, np.where(obs > 0.5, 2, 0))
+    return np.eye(3, dtype=np.float32)[labels].transpose(2, 0, 1)
+
+
+def room_batch(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    pairs = [room_sample(SIZE, rng) for _ in range(n)]
+    return (np.stack([onehot(o) for _, o in pairs]), np.stack([g[None].astype(np.float32) for g, _ in pairs]))
+
+
+@pytest.fixture(scope="session")
+def trained(tmp_path_factory):
+    """(checkpoint path, dataset folder): a tiny SenseMapNet fitted for 80 Adam steps (Eq. 3 MSE),
+    saved in the Lightning checkpoint layout (``state_dict`` of ``model.*``)."""
+    root = tmp_path_factory.mktemp("deploy")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("SENSEMAP_CACHE", str(root / "cache"))
+    torch.manual_seed(0)
+    x, y = (torch.from_numpy(a) for a in room_batch(32, seed=1))
+    model = build_model(CFG)
+    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
+    for step in range(80):
+        i = slice(8 * (step % 4), 8 * (step % 4) + 8)
+        loss = torch.mean((torch.sigmoid(model(x[i])) - y[i]) ** 2)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    path = root / "best.ckpt"
+    torch.save({"state_dict": {f"model.{k}": v for k, v in model.state_dict().items()}}, path)
+    yield path, make_tiny_dataset(root / "data", n_train=12, n_test=4, size=SIZE)
+    mp.undo()
+
+
+def probs(pred, x: np.ndarray) -> np.ndarray:
+    return np.stack([pred(c) for c in x])
+
+
+def test_torch_and_onnxruntime_agree_on_a_trained_checkpoint(trained):
+    path, _ = trained
+    x, _ = room_batch(4, seed=7)
+    ref = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="torch", precision="fp32"))
+    ort = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="onnxruntime"))
+    assert (ref.runtime.label, ort.runtime.label) == ("torch.fp32", "onnxruntime.fp32")
+    p_ref, p_ort = probs(ref, x), probs(ort, x)
+    assert p_ref.std() > 0.05  # trained: not a constant map
+    assert np.abs(p_ort - p_ref).max() <= FP32_TOL
+    # a 2x crop goes through the same resize on both backends
+    big = np.repeat(np.repeat(x[0], 2, axis=1), 2, axis=2)
+    assert np.abs(ort(big) - ref(big)).max() <= FP32_TOL
+
+
+def test_int8_is_calibrated_on_training_crops_and_close_to_fp32(trained):
+    path, data = trained
+    x, _ = room_batch(4, seed=8)
+    ref = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="onnxruntime"))
+    q = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(
+        backend="onnxruntime", precision="int8", calibration_root=str(data), calibration_crops=8))
+    graph = onnx.load(str(q.runtime.path))
+    assert sum(n.op_type == "QuantizeLinear" for n in graph.graph.node) > 10
+    p_ref, p_q = probs(ref, x), probs(q, x)
+    assert 0 < np.abs(p_q - p_ref).mean() <= INT8_MEAN_TOL
+    sure = np.abs(p_ref - 0.5) > 0.1
+    print("int8 vs fp32: mean |dp|", np.abs(p_q - p_ref).mean(), "agree", ((p_q > 0.5) == (p_ref > 0.5))[sure].mean(),
+          "sure share", sure.mean())
+    assert sure.mean() > 0.2 and ((p_q > 0.5) == (p_ref > 0.5))[sure].mean() >= INT8_MIN_AGREE
+    with pytest.raises(BackendError, match="predictor.precision=int8: no training crops"):
+        load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="onnxruntime", precision="int8"))
+
+
+def test_export_is_cached(trained):
+    path, _ = trained
+    a = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="onnxruntime"))
+    stamp = a.runtime.path.stat().st_mtime_ns
+    b = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="onnxruntime"))
+    assert b.runtime.path == a.runtime.path and b.runtime.path.stat().st_mtime_ns == stamp
+
+
+def test_deployed_model_evaluates_like_the_model(trained):
+    from sensemap_bench.train.evaluation import EvalSettings, evaluate_predictor
+
+    path, _ = trained
+    model = build_model(CFG)
+    state = torch.load(path, map_location="cpu", weights_only=False)["state_dict"]
+    model.load_state_dict({k[len("model."):]: v for k, v in state.items() if k.startswith("model.")})
+    x, y = room_batch(8, seed=9)
+    loader = DataLoader(TensorDataset(torch.from_numpy(x), torch.from_numpy(y)), batch_size=4)
+    settings = EvalSettings(pretrained=False, lpips=False, fid=False, latency_reps=1)
+    ref = evaluate_predictor(model, loader, settings)
+    dep = evaluate_predictor(DeployedModel(model, deploy(model, SIZE, DeploySettings(backend="onnxruntime"))),
+                             loader, settings)
+    assert dep["params/total"] == ref["params/total"]
+    for key in ("test/ssim", "test/iou_unobserved"):
+        assert dep[key] == pytest.approx(ref[key], abs=1e-4), key
+
+
+def test_missing_onnxruntime_is_a_clear_error(monkeypatch):
+    monkeypatch.setitem(sys.modules, "onnxruntime", None)  # import fails as if not installed
+    with pytest.raises(BackendError, match=r"^predictor.backend=onnxruntime: onnxruntime is not installed"):
+        deploy(build_model(CFG), SIZE, DeploySettings(backend="onnxruntime"))
+
+
+@torch.library.custom_op("sensemap_test::twice", mutates_args=())
+def twice(x: torch.Tensor) -> torch.Tensor:
+    return 2 * x
+
+
+@twice.register_fake
+def _(x):
+    return torch.empty_like(x)
+
+
+class NotExportable(MapPredictor):
+    """Calls a custom op that has no ONNX translation: runs eagerly, cannot become an ONNX graph."""
+
+    def __init__(self):
+        super().__init__()
+        self.conv = nn.Conv2d(3, 1, 1)
+
+    def forward(self, x):
+        return self.conv(twice(x))
+
+
+def test_model_that_does_not_export_is_a_clear_error(tmp_path, monkeypatch):
+    monkeypatch.setenv("SENSEMAP_CACHE", str(tmp_path))
+    model = NotExportable().eval()
+    deploy(model, 8, DeploySettings(backend="torch"))  # fine eagerly
+    with pytest.raises(BackendError, match=r"^predictor.backend=onnxruntime: model NotExportable does not export"):
+        deploy(model, 8, DeploySettings(backend="onnxruntime"))
+    assert not list(tmp_path.rglob("*.onnx"))  # nothing half-written left behind
+
+
+@pytest.mark.parametrize("kw, needle", [
+    ({"backend": "tensorrt"}, "predictor.backend=tensorrt: expected one of torch, onnxruntime"),
+    ({"backend": "onnxruntime", "precision": "bf16"}, "predictor.backend=onnxruntime: precision bf16 is not offered"),
+    ({"backend": "torch", "precision": "int8"}, "predictor.backend=torch: precision int8 is not offered"),
+    ({"precision": "fp8"}, "predictor.precision=fp8: expected one of"),
+    ({"threads": 0}, "predictor.threads"),
+])
+def test_bad_settings_name_the_field(kw, needle):
+    with pytest.raises(BackendError, match=needle):
+        DeploySettings(**kw)
+
+
+def test_precision_and_threads_follow_capability(monkeypatch):
+    import sensemap_bench.hardware as hw
+    from sensemap_bench.models import deploy as dep
+
+    for fast, want in ((True, "bf16"), (False, "fp32")):
+        monkeypatch.setattr(hw, "fast_bf16", lambda fast=fast: fast)
+        assert choose_precision(DeploySettings()) == want
+    assert choose_precision(DeploySettings(precision="fp32")) == "fp32"
+    monkeypatch.setattr(dep, "INT8_AUTO", True)
+    monkeypatch.setattr(dep, "int8_hardware", lambda: True)
+    assert choose_precision(DeploySettings(backend="onnxruntime")) == "int8"
+    monkeypatch.setattr(dep, "int8_hardware", lambda: False)
+    assert choose_precision(DeploySettings(backend="onnxruntime")) == "fp32"
+    monkeypatch.setattr(dep, "usable_cores", lambda: 8)
+    assert choose_threads(DeploySettings(workers=2)) == 4
+    assert choose_threads(DeploySettings(workers=16)) == 1
+    assert choose_threads(DeploySettings(threads=3, workers=2)) == 3
+
+
+@pytest.mark.parametrize("overrides, backend", [([], "torch"), (["predictor=onnxruntime"], "onnxruntime"),
+                                                (["predictor.backend=onnxruntime"], "onnxruntime")])
+def test_config_chooses_the_backend(overrides, backend):
+    from hydra import compose, initialize_config_dir
+
+    from sensemap_bench.config import conf_dir
+
+    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
+        cfg = compose("config", overrides=["task=explore", "explorer=sensemap", *overrides])
+    settings = DeploySettings.from_cfg(cfg.predictor, workers=int(cfg.task.workers))
+    assert (settings.backend, settings.precision, settings.workers) == (backend, "auto", 2)
+
+
+def test_explore_workers_load_the_deployed_predictor(trained):
+    from sensemap_bench.tasks import explore
+
+    path, _ = trained
+    explore._init_worker({}, None, None, {"checkpoint": str(path), "model_cfg": CFG}, None, DeploySettings(backend="onnxruntime"))
+    try:
+        assert explore._STATE["predictor"].runtime.label == "onnxruntime.fp32"
+    finally:
+        explore._STATE.clear()
+
+
+def test_evaluate_task_runs_the_deployed_form(trained):
+    from omegaconf import OmegaConf
+
+    from sensemap_bench.data.datamodule import SenseMapDataModule
+    from sensemap_bench.tasks.evaluate import deployed_model
+
+    path, data = trained
+    model = build_model(CFG)
+    state = torch.load(path, map_location="cpu", weights_only=False)["state_dict"]
+    model.load_state_dict({k[len("model."):]: v for k, v in state.items() if k.startswith("model.")})
+    model.eval()
+    cfg = OmegaConf.create({"predictor": {"backend": "onnxruntime", "precision": "fp32", "threads": 1}})
+    wrapped, tags = deployed_model(model, SenseMapDataModule(data, batch_size=2), cfg)
+    assert tags == {"predictor_backend": "onnxruntime", "predictor_precision": "fp32", "predictor_threads": 1}
+    x = torch.from_numpy(room_batch(2, seed=3)[0])
+    with torch.inference_mode():
+        assert torch.allclose(wrapped(x), model(x), atol=1e-4)
