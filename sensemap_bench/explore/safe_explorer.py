@@ -27,8 +27,10 @@ class SafeSenseMapExplorer(SenseMapExplorer):
 
     def __init__(self, predictor, crop_px: int, **kw):
         super().__init__(predictor, crop_px, **kw)
-        self.classic = FrontierExplorerBase(self.min_cluster_m, self.goal_tolerance_m, self.frontier_connectivity,
-                                            self.smooth_paths, self.commit_to_target)
+        self.classic = FrontierExplorerBase(
+            min_cluster_m=self.min_cluster_m, goal_tolerance_m=self.goal_tolerance_m,
+            frontier_connectivity=self.frontier_connectivity, smooth_paths=self.smooth_paths,
+            commit_to_target=self.commit_to_target)
         self._from_classic: Target | None = None
 
     def reset(self, shape, meters_per_pixel, robot_radius_px, margin_px: float = 1.0) -> None:

@@ -14,6 +14,8 @@ conservative one), a ratio of two means by the delta method.
 
 from __future__ import annotations
 
+import functools
+
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
@@ -300,17 +302,18 @@ def exploration_claims(q: _Lookup) -> list[Claim]:
                          conclusive(ci, TIME_REDUCTION_MIN), runs))
     statement = "SenseMapLarge explores at least as fast as SenseMap (Table 6)"
     rule = "time(sensemap_large) ≤ time(sensemap)"
+    paper_large = "1166.50 s vs 1248.68 s"  # Table 6, rows SenseMapLarge and SenseMap (lines 434, 436)
     (ml, sl, nl, _, _) = values["sensemap_large"]
     runs = tuple(x for x in (q.run_id(t6, "sensemap_large"), q.run_id(t6, "sensemap")) if x)
     if ml is None or ms is None:
-        out.append(Claim("table6.large_at_least_as_fast", statement, "n/a", "—", rule, None,
+        out.append(Claim("table6.large_at_least_as_fast", statement, paper_large, "—", rule, None,
                          "no usable run of " + ", ".join(r for r in ("sensemap", "sensemap_large")
                                                          if values[r][0] is None), runs=runs))
     else:
         ci = diff_interval(ms, ss, ns, ml, sl, nl)  # time(sensemap) − time(large) ≥ 0
         holds = ml <= ms
         n_text = f"{_fmt(nl, '.0f')} and {_fmt(ns, '.0f')} episodes"
-        out.append(Claim("table6.large_at_least_as_fast", statement, "n/a", f"{ml:.1f} s vs {ms:.1f} s"
+        out.append(Claim("table6.large_at_least_as_fast", statement, paper_large, f"{ml:.1f} s vs {ms:.1f} s"
                          f"{_ci_text(ci and (-ci[1], -ci[0]), '+.1f')}", rule, holds,
                          _verdict_reason(holds, conclusive(ci, 0.0), n_text, f"difference {ml - ms:+.1f} s"),
                          n_text, ci, conclusive(ci, 0.0), runs))
@@ -344,6 +347,7 @@ def summary(claims: list[Claim]) -> dict[str, int]:
             "not_judged": sum(c.holds is None for c in claims), "total": len(claims)}
 
 
+@functools.lru_cache(maxsize=4)  # one measurement per report job, shared by its studies
 def measure_latency(size: int, repeats: int = 7, warmup: int = 2, models=tuple(LATENCY_MODELS)) -> Latency:
     """Single-map forward latency of the four Table 5 models, built from ``conf/model`` with seeded
     weights (latency does not depend on the weights), interleaved A B C D per round so load from

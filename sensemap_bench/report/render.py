@@ -95,6 +95,8 @@ def ours_text(cell: Cell, col: Column) -> str:
 def paper_text(cell: Cell, col: Column) -> str:
     """The paper's value with at least the digits it was published with (2335.56 stays 2335.56)."""
     if cell.paper is None:
+        if not col.paper:  # our extension: the paper has no such column, so nothing to print beside
+            return ""
         return (cell.paper_note or PAPER_NA) + cell.paper_mark
     text = number(cell.paper, col.fmt)
     published = repr(cell.paper)

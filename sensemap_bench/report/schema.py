@@ -76,6 +76,7 @@ class Column:
     better: str = "higher"  # "higher" | "lower" | "": printed as ↑ / ↓ / nothing in headers
     backbone: bool = False  # depends on an ImageNet network: uncalibrated when weights=random
     required: bool = True  # a run without it is partial and skipped
+    paper: bool = True  # the paper publishes this column (False: our extension, no value to print beside)
 
 
 @dataclass(frozen=True)
@@ -220,12 +221,12 @@ TABLE6 = TableSpec(
         Column("time_s", "Time (s)", M_TIME, ".1f", better="lower"),
         Column("coverage", "Coverage ρ", M_COVERAGE, ".3f", better="higher"),
         Column("ra", "RA", M_RA, ".3f", better="higher"),
-        Column("ttc80_s", "t→ρ0.8 (s)", M_TTC80, ".1f", better="lower", required=False),
-        Column("ttc80_n", "n(ρ0.8)", M_TTC80_N, ".0f", better="", required=False),
-        Column("ttc90_s", "t→ρ0.9 (s)", M_TTC90, ".1f", better="lower", required=False),
-        Column("ttc90_n", "n(ρ0.9)", M_TTC90_N, ".0f", better="", required=False),
-        Column("ttc90_compute_s", "t→ρ0.9 incl. compute (s)", M_TTC90_COMPUTE, ".1f", better="lower", required=False),
-        Column("auc", "Coverage AUC", M_AUC, ".3f", better="higher", required=False),
+        Column("ttc80_s", "t→ρ0.8 (s)", M_TTC80, ".1f", better="lower", required=False, paper=False),
+        Column("ttc80_n", "n(ρ0.8)", M_TTC80_N, ".0f", better="", required=False, paper=False),
+        Column("ttc90_s", "t→ρ0.9 (s)", M_TTC90, ".1f", better="lower", required=False, paper=False),
+        Column("ttc90_n", "n(ρ0.9)", M_TTC90_N, ".0f", better="", required=False, paper=False),
+        Column("ttc90_compute_s", "t→ρ0.9 incl. compute (s)", M_TTC90_COMPUTE, ".1f", better="lower", required=False, paper=False),
+        Column("auc", "Coverage AUC", M_AUC, ".3f", better="higher", required=False, paper=False),
     ),
     caption="Means over episodes; time is simulated motion time (the paper's exploration time). "
     "t→ρ: first time coverage reaches ρ, a mean over the n episodes that reached it (explorers stop at "

@@ -26,6 +26,7 @@ def test_report_html_renders_tables_and_figures(tmp_path, chrome, screenshot_dir
             f"tracking.uri={store.uri}",
             f"task.reports_dir={reports}",
             "tracking.experiment=sensemap-bench",
+            "task.claims_latency_px=32",
         ],
         env,
         tmp_path,

@@ -6,7 +6,7 @@ from torch import nn
 
 from sensemap_bench.metrics import MapMetrics, default_unpack
 
-KEYS = {"ssim", "lpips", "fid", "mse", "iou", "f1", "precision", "recall", "iou_unobserved", "f1_unobserved",
+KEYS = {"ssim", "ssim_std", "lpips", "fid", "mse", "iou", "f1", "precision", "recall", "iou_unobserved", "f1_unobserved",
         "precision_unobserved", "recall_unobserved", "unobserved_fraction", "n_samples", "params"}  # fmt: skip
 
 

@@ -115,7 +115,7 @@ def test_html_is_self_contained(built):
         assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
     assert "url(" not in page  # no external CSS resources either
     assert "<span class='badge'>uncalibrated</span>" in page
-    assert page.count("<table>") == len(report.tables)
+    assert page.count("<table>") == len(report.tables) + bool(report.claims)  # the tables, then Claims
     assert "python -m sensemap_bench task=train experiment=demo model=unet loss=mse" in page
 
 

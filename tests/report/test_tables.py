@@ -211,7 +211,7 @@ def test_repo_paper_values_file_is_complete_and_cited():
     # every cell of Tables 4-6 is published; the one "-" (frontier RA) is "not reported", not missing
     for spec in (schema.TABLE4, schema.TABLE5, schema.TABLE6):
         for r in spec.rows:
-            for c in spec.columns:
+            for c in (c for c in spec.columns if c.paper):  # our extensions (time to coverage...) are not
                 if (spec.id, r.id, c.id) == ("table6", "frontier", "ra"):
                     assert values.value(spec.id, r.id, c.id) is None and values.not_reported(spec.id, r.id, c.id)
                 else:

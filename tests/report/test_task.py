@@ -29,7 +29,8 @@ def artifact_files(client, run_id, path=None):
 def test_report_task_reports_every_study(store, tmp_path, monkeypatch):
     monkeypatch.setenv("SENSEMAP_ROOT", str(tmp_path))
     with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        cfg = compose("config", overrides=["task=report", f"tracking.uri={store.uri}", "task.qualitative=false"])
+        cfg = compose("config", overrides=["task=report", f"tracking.uri={store.uri}", "task.qualitative=false",
+                                           "task.claims_latency_px=32"])
     written = run_task(cfg)
     assert set(written) >= {"demo", "paper"}
     assert written["demo"] == tmp_path / "reports" / "demo"
