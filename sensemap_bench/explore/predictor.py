@@ -90,23 +90,31 @@ def _input_px(full_cfg: Mapping | None, model_cfg: Mapping, hparams: Mapping) ->
     raise ValueError("load_predictor: cannot tell the model's input size (no input_px / dataset size / model.img_size)")
 
 
+def _read_checkpoint(path: Path, mmap: bool = False) -> Any:
+    """``torch.load`` of a checkpoint; an unreadable file (truncated, random bytes) is one ValueError
+    that names it, since torch's unpickling errors do not."""
+    import torch
+
+    try:
+        try:
+            return torch.load(path, map_location="cpu", weights_only=False, mmap=mmap)
+        except RuntimeError:
+            if not mmap:
+                raise
+            return torch.load(path, map_location="cpu", weights_only=False)  # legacy files cannot be mapped
+    except Exception as exc:  # noqa: BLE001 - any reader error becomes the one named message
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise ValueError(f"load_predictor: {path} is not a readable checkpoint (truncated or not a torch "
+                         f"file: {type(exc).__name__}: {first})") from None
+
+
 def checkpoint_description(path: str | Path) -> dict[str, Any]:
     """The ``hyper_parameters`` a checkpoint records (model config, input side, loss), without its
     weights being read into memory; ``{}`` for a file that records none."""
-    import torch
-
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint {path} does not exist")
-    try:
-        try:
-            ckpt = torch.load(path, map_location="cpu", weights_only=False, mmap=True)
-        except RuntimeError:  # a legacy (non-zip) file cannot be memory-mapped
-            ckpt = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as exc:  # noqa: BLE001 - torch's unpickling errors do not name the file
-        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-        raise ValueError(f"load_predictor: {path} is not a readable checkpoint (truncated or not a torch "
-                         f"file: {first})") from None
+    ckpt = _read_checkpoint(path, mmap=True)
     if not isinstance(ckpt, Mapping) or "state_dict" not in ckpt:
         raise ValueError(f"{path} is not a Lightning checkpoint (no 'state_dict')")
     hparams = dict(ckpt.get("hyper_parameters") or {})
@@ -125,7 +133,6 @@ def load_predictor(run_id: str | None = None, checkpoint: str | Path | None = No
                    tracking_uri: str | None = None, model_cfg: Mapping | None = None,
                    device: str = "cpu", deploy=None) -> ModelPredictor:
     """A ``ModelPredictor`` from an MLflow training run or a Lightning checkpoint (module docstring)."""
-    import torch
     import yaml
 
     from sensemap_bench.models import build_model
@@ -149,12 +156,7 @@ def load_predictor(run_id: str | None = None, checkpoint: str | Path | None = No
     path = Path(checkpoint)
     if not path.is_file():
         raise FileNotFoundError(f"load_predictor: checkpoint {path} does not exist")
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as exc:  # noqa: BLE001 - torch's unpickling errors do not name the file
-        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-        raise ValueError(f"load_predictor: {path} is not a readable checkpoint (truncated or not a torch "
-                         f"file: {type(exc).__name__}: {first})") from None
+    ckpt = _read_checkpoint(path)
     if not isinstance(ckpt, Mapping) or "state_dict" not in ckpt:
         raise ValueError(f"load_predictor: {path} is not a Lightning checkpoint (no 'state_dict')")
     hparams = ckpt.get("hyper_parameters") or {}
