@@ -39,6 +39,8 @@ Records ``hardware.cpu_summary()``, ``timing.settings`` and the load average at 
 
 from __future__ import annotations
 
+import contextlib
+
 import argparse
 import json
 import logging
@@ -73,10 +75,8 @@ log = logging.getLogger("onboard")
 
 def reset_peak_rss() -> None:
     """Linux: writing 5 to clear_refs resets VmHWM (the peak RSS) to the current RSS."""
-    try:
+    with contextlib.suppress(OSError):  # not Linux: the peak stays the process's whole-life peak
         Path("/proc/self/clear_refs").write_text("5")
-    except OSError:
-        pass
 
 
 def vm_hwm_mb() -> float:

@@ -13,6 +13,8 @@ runs one job in a new interpreter and returns its own peak RSS.
 
 from __future__ import annotations
 
+import contextlib
+
 import multiprocessing
 import os
 import resource
@@ -89,13 +91,11 @@ def _own_peak_mb() -> float:
     """This process's own peak RSS (``VmHWM``: the high-water mark of its current address space).
     Not ``ru_maxrss``: after fork + exec (a spawned interpreter) Linux carries the forking parent's
     peak into it, so a small child of a big parent would report the parent's size."""
-    try:
+    with contextlib.suppress(OSError):  # no /proc (not Linux): fall back to ru_maxrss
         with open("/proc/self/status") as f:
             for line in f:
                 if line.startswith("VmHWM:"):
                     return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
     return peak_rss_mb()
 
 

@@ -9,6 +9,7 @@ thread count under ``$SENSEMAP_CACHE`` (default ``~/.cache/sensemap_bench``).
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import json
@@ -23,27 +24,24 @@ _RECORDED_FLAGS = ("avx2", "avx512f", "avx512_bf16", "avx512_vnni", "avx_vnni", 
                    "amx_int8", "fma")
 
 
+def _cpuinfo_field(name: str) -> str | None:
+    """The first ``name : value`` of ``/proc/cpuinfo`` (None where the file or the field is absent)."""
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith(name):
+                return line.split(":", 1)[1].strip()
+    return None
+
+
 def cpu_model() -> str:
     """The CPU's model name (``/proc/cpuinfo``), or ``platform.processor()`` elsewhere."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
+    return _cpuinfo_field("model name") or platform.processor() or platform.machine()
 
 
 @functools.lru_cache(maxsize=1)
 def cpu_flags() -> frozenset[str]:
     """Every flag the kernel reports for this CPU (empty where ``/proc/cpuinfo`` is absent)."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("flags"):
-                return frozenset(line.split(":", 1)[1].split())
-    except OSError:
-        pass
-    return frozenset()
+    return frozenset((_cpuinfo_field("flags") or "").split())
 
 
 def cpu_summary() -> dict:
@@ -110,20 +108,16 @@ def bf16_probe() -> Bf16Probe:
     """The probe for this machine, measured once and cached (a corrupt cache file is re-measured)."""
     flags = tuple(f for f in BF16_FLAGS if f in cpu_flags())
     path = _cache_file()
-    try:
+    with contextlib.suppress(OSError, ValueError, TypeError, KeyError):  # absent or corrupt: measure again
         data = json.loads(path.read_text())
         return Bf16Probe(flags=tuple(data["flags"]), fp32_ms=float(data["fp32_ms"]), bf16_ms=float(data["bf16_ms"]))
-    except (OSError, ValueError, TypeError, KeyError):
-        pass
     fp32_ms, bf16_ms = _measure() if flags else (1.0, float("inf"))
     probe = Bf16Probe(flags=flags, fp32_ms=fp32_ms, bf16_ms=bf16_ms)
-    try:
+    with contextlib.suppress(OSError):  # an unwritable cache only costs a re-measurement next time
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(json.dumps(asdict(probe)))
         os.replace(tmp, path)
-    except OSError:
-        pass
     return probe
 
 

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import os
 
+import pytest
+
 
 def _worker_threads() -> int | None:
     """Cores per xdist worker (None outside xdist): N workers on C cores get C // N threads each."""
@@ -37,3 +39,19 @@ def pytest_configure(config):
         import torch
 
         torch.set_num_threads(THREADS)
+
+
+@pytest.fixture(scope="session")
+def store_template(tmp_path_factory):
+    """One migrated MLflow sqlite file per session (per xdist worker), copied into every test's store."""
+    from sensemap_bench.tracking.testing import migrated_sqlite  # imported after the thread settings above
+
+    return migrated_sqlite(tmp_path_factory.getbasetemp() / "template.db")
+
+
+@pytest.fixture
+def store(tmp_path, store_template):
+    """An isolated project root with its own sqlite store (see sensemap_bench.tracking.testing)."""
+    from sensemap_bench.tracking.testing import isolated_store
+
+    return isolated_store(tmp_path, template=store_template)

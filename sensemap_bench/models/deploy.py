@@ -21,6 +21,8 @@ whose message starts with the setting (``predictor.backend=onnxruntime: ...``).
 
 from __future__ import annotations
 
+import abc
+
 import contextlib
 import hashlib
 import logging
@@ -122,7 +124,7 @@ def choose_precision(settings: DeploySettings) -> str:
 # --------------------------------------------------------------------------- runtimes
 
 
-class Runtime:
+class Runtime(abc.ABC):
     """Deployed model: ``runtime(x)`` with x a float32 (B, 3, H, W) one-hot batch returns float32
     (B, 1, H, W) logits. ``backend``, ``precision`` and ``threads`` say what it is."""
 
@@ -131,8 +133,9 @@ class Runtime:
     threads: int
     input_size: tuple[int, int]
 
-    def __call__(self, x: np.ndarray) -> np.ndarray:  # pragma: no cover - interface
-        raise NotImplementedError
+    @abc.abstractmethod
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """Logits for the batch ``x``."""
 
     @property
     def label(self) -> str:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import getpass
 import os
 import subprocess
@@ -103,8 +105,6 @@ def mlflow_source_tags(commit: str) -> dict[str, str]:
     tags = {"mlflow.source.type": "LOCAL", "mlflow.source.name": entry_point()}
     if commit and commit != "unknown":
         tags["mlflow.source.git.commit"] = commit
-    try:
+    with contextlib.suppress(KeyError, OSError):  # no user name in this environment: leave the tag out
         tags["mlflow.user"] = getpass.getuser()
-    except (KeyError, OSError):
-        pass
     return tags

@@ -25,12 +25,10 @@ def make_read_only(path: Path) -> None:
         shutil.which("chattr") is None
         or subprocess.run(["chattr", "+i", str(path)], check=False).returncode != 0
     ):
-        pytest.skip("running as root where the immutable flag cannot be set: no read-only file possible")
-    try:
-        with open(path, "ab"):
-            raise AssertionError(f"{path} is still writable")
-    except PermissionError:
-        pass
+        pytest.fail("running as root, a read-only store needs `chattr +i` (e2fsprogs) on a filesystem that "
+                    "supports it; neither works here", pytrace=False)
+    with pytest.raises(PermissionError):  # the file really is read-only, for root too
+        open(path, "ab").close()
 
 
 def make_writable(path: Path) -> None:
