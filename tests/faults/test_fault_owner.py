@@ -9,14 +9,14 @@ import subprocess
 import sys
 
 import pytest
-from faults_helpers import APP_TIMEOUT, METRICS, WAIT, failed_with, runs_of, statuses
+from faults_helpers import APP_TIMEOUT, METRICS, WAIT, failed_with, runs_of, statuses, unet_train_args
 from mlflow.tracking import MlflowClient
 
 from sensemap_bench.tracking import owner as owners
 from sensemap_bench.tracking.testing import REPO, app_command, run_app, start_app, wait_for_file
 
 sys.path.insert(0, str(REPO / "tests" / "train"))  # the training tests' tiny dataset and small models
-from train_helpers import base_overrides, make_tiny_dataset, small_conf
+from train_helpers import make_tiny_dataset, small_conf
 
 
 def test_owner_of_this_process_is_alive():
@@ -111,16 +111,7 @@ def test_two_identical_train_commands_started_together(store, tmp_path):
     """One trains (one run, one checkpoint folder), the other stops at once naming the lock's holder."""
     dataset = make_tiny_dataset(tmp_path / "ds", n_train=8, n_test=2)
     conf = small_conf(tmp_path / "conf")
-    args = [
-        "-cp",
-        str(conf),
-        "model=unet",
-        *base_overrides(store.root, dataset, 2),
-        "trainer.batch_size=2",
-        "trainer.test.fid=false",
-        "trainer.test.lpips=false",
-        "trainer.grid_every=100",
-    ]
+    args = unet_train_args(conf, store.root, dataset, 2)
     env = {**store.env, "OMP_NUM_THREADS": "1"}
     procs = [
         subprocess.Popen(

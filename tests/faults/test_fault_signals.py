@@ -9,12 +9,12 @@ import sys
 
 import pytest
 import torch
-from faults_helpers import WAIT, one_line, runs_of, wait_until
+from faults_helpers import WAIT, one_line, runs_of, unet_train_args, wait_until
 
 from sensemap_bench.tracking.testing import REPO, start_app, wait_for_file
 
 sys.path.insert(0, str(REPO / "tests" / "train"))  # the training tests' tiny dataset and small models
-from train_helpers import base_overrides, make_tiny_dataset, small_conf
+from train_helpers import make_tiny_dataset, small_conf
 
 CASES = [(signal.SIGINT, 130), (signal.SIGTERM, 143)]
 
@@ -47,16 +47,7 @@ def test_signal_during_training(store, tmp_path, signum, code):
     says the same command resumes; and it does, into the same run."""
     dataset = make_tiny_dataset(tmp_path / "ds", n_train=24, n_test=2)
     conf = small_conf(tmp_path / "conf")
-    args = [
-        "-cp",
-        str(conf),
-        "model=unet",
-        *base_overrides(store.root, dataset, 40),
-        "trainer.batch_size=2",
-        "trainer.test.fid=false",
-        "trainer.test.lpips=false",
-        "trainer.grid_every=100",
-    ]
+    args = unet_train_args(conf, store.root, dataset, 40)
     env = {**store.env, "OMP_NUM_THREADS": "1"}
     app = start_app(args, env, store.root, tmp_path / "train.log")
     ckpts = store.root / "outputs" / "checkpoints"
