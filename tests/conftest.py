@@ -41,6 +41,18 @@ def pytest_configure(config):
         torch.set_num_threads(THREADS)
 
 
+@pytest.fixture(autouse=True)
+def no_hydra_state_between_tests():
+    """A test that runs the Hydra app in-process leaves HydraConfig (choices, output dir) set in its
+    worker; clear it so the next test there sees the state a fresh process has."""
+    yield
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.hydra_config import HydraConfig
+
+    HydraConfig.instance().cfg = None
+    GlobalHydra.instance().clear()
+
+
 @pytest.fixture(scope="session")
 def store_template(tmp_path_factory):
     """One migrated MLflow sqlite file per session (per xdist worker), copied into every test's store."""
