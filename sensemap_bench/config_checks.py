@@ -9,11 +9,13 @@ key; an absent key is not checked (foreign datasets and task configs carry only 
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 
 class ConfigError(ValueError):
@@ -21,6 +23,7 @@ class ConfigError(ValueError):
 
 
 _ABSENT = object()
+_MISSING = object()  # ``???``: a value the command must give (``task=evaluate run_id=...``)
 
 
 @dataclass(frozen=True)
@@ -118,11 +121,15 @@ RULES: tuple[Rule, ...] = (
     int_at_least("task.starts", 1, tasks=("explore",)),
     int_at_least("task.workers", 0, tasks=("explore", "stats")),
     int_at_least("task.pngs", 0, tasks=("explore",)),
+    Rule("run_id", "the id of a task=train run (run_id=<id>)", lambda v: isinstance(v, str) and bool(v.strip()),
+         tasks=("evaluate",)),
 )
 
 
 def _value(cfg: DictConfig, key: str) -> Any:
     try:
+        if OmegaConf.is_missing(cfg, key):
+            return _MISSING
         return OmegaConf.select(cfg, key, default=_ABSENT, throw_on_missing=False)
     except Exception:  # noqa: BLE001 - another shape (e.g. a list of sources): not this rule's key
         return _ABSENT
@@ -142,7 +149,9 @@ def faults(cfg: DictConfig, rules: Iterable[Rule] = RULES) -> list[str]:
         value = _value(cfg, rule.key)
         if value is _ABSENT or (value is None and rule.nullable):
             continue
-        if value is None or not rule.test(value):
+        if value is _MISSING:
+            out.append(f"{rule.key}=??? (not given): expected {rule.expected}")
+        elif value is None or not rule.test(value):
             out.append(f"{rule.key}={describe(value)}: expected {rule.expected}")
     return out
 
@@ -153,3 +162,25 @@ def check_config(cfg: DictConfig) -> None:
     if found:
         more = f" (and {len(found) - 1} more: {'; '.join(found[1:])})" if len(found) > 1 else ""
         raise ConfigError(found[0] + more)
+
+
+def check_resolvable(cfg: DictConfig) -> None:
+    """Raise ``ConfigError`` naming the key whose interpolation does not resolve (``seed='${nope}'``):
+    the run's identity is the resolved config, so this is checked before any run opens."""
+    try:
+        OmegaConf.to_container(cfg, resolve=True)
+    except OmegaConfBaseException as exc:
+        key = str(exc.full_key or "?")
+        reason = (str(exc.msg or exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise ConfigError(f"{key}={describe(_raw_value(cfg, key))}: cannot be resolved ({reason})") from None
+
+
+def _raw_value(cfg: DictConfig, key: str) -> Any:
+    """The value of ``key`` as written (interpolations unresolved); ``?`` when it cannot be found."""
+    data: Any = OmegaConf.to_container(cfg, resolve=False)
+    try:
+        for part in re.findall(r"[^.\[\]]+", key):
+            data = data[int(part)] if isinstance(data, list) else data[part]
+    except (KeyError, IndexError, TypeError, ValueError):
+        return "?"
+    return data

@@ -105,8 +105,9 @@ def load_checkpoint(name: str) -> dict[str, torch.Tensor]:
         raise MissingWeightsError(_missing_message([name]))
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # corrupt / truncated file: say which one
-        raise ValueError(f"{path}: cannot read as a torch state dict ({type(exc).__name__}: {exc})") from exc
+    except Exception as exc:  # corrupt / truncated file: say which one (torch's reason can run to pages)
+        first = (str(exc).strip().splitlines() or [""])[0]
+        raise ValueError(f"{path}: cannot read as a torch state dict ({type(exc).__name__}: {first})") from exc
     if not isinstance(state, dict):
         raise TypeError(f"{path}: expected a state dict (mapping of tensors), got {type(state).__name__}")
     return state

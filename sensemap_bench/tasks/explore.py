@@ -397,7 +397,8 @@ def _maps_and_starts(cfg: DictConfig, ws: WorldSettings) -> tuple[list, list[Sta
     for e in errors:
         log.error("task=explore: %s (skipped)", e)
     if not starts:
-        raise ValueError("task=explore: no usable map and start" + "".join(f"\n  {e}" for e in errors))
+        more = f" (and {len(errors) - 1} more, logged above)" if len(errors) > 1 else ""
+        raise ValueError("task=explore: no usable map and start" + (f": {errors[0]}{more}" if errors else ""))
     return worlds, starts, errors
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
+import re
 import signal
 import sys
 import tempfile
@@ -19,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hydra.errors import CompactHydraException
+from hydra.errors import CompactHydraException, InstantiationException
 from omegaconf import DictConfig, OmegaConf
 
 from sensemap_bench.config import project_root
@@ -61,6 +62,18 @@ def compact_errors() -> bool:
         return HydraConfig.initialized() and Path(str(HydraConfig.get().runtime.output_dir)).is_dir()
     except Exception:  # noqa: BLE001 - no Hydra runtime: leave exceptions alone
         return False
+
+
+def error_line(exc: Exception) -> str:
+    """``<type>: <message>`` of the error a user should read. Hydra's ``instantiate`` wraps a
+    constructor's own error (the one naming the file or field) in a three-line
+    ``InstantiationException``; that one is shown instead, with the config node it was building."""
+    where = ""
+    while isinstance(exc, InstantiationException) and isinstance(exc.__cause__, Exception):
+        key = re.search(r"full_key: (\S+)", str(exc))
+        where = f" (building {key.group(1)})" if key else where
+        exc = exc.__cause__
+    return f"{type(exc).__name__}: {exc}{where}"
 
 
 class Terminated(BaseException):
@@ -327,11 +340,9 @@ def tracked_run(cfg: DictConfig, task: str | None = None, resume: bool = False) 
         except Exception:  # noqa: BLE001 - keep the task's error, still end the run
             log.warning("could not attach the traceback to run %s", run_id)
         if isinstance(exc, Exception) and compact_errors():
-            log.error("%s: %s", type(exc).__name__, exc)
-            raise JobFailed(
-                f"{type(exc).__name__}: {exc} (traceback: artifact error/traceback.txt "
-                f"of MLflow run {run_id})"
-            ) from exc
+            line = error_line(exc)
+            log.error("%s", line)
+            raise JobFailed(f"{line} (traceback: artifact error/traceback.txt of MLflow run {run_id})") from exc
         raise
     finally:
         restore_sigterm(previous)

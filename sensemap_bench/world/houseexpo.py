@@ -55,7 +55,13 @@ def parse_houseexpo(data: Any, name: str, check_crossing: bool = True) -> FloorP
     if not isinstance(cats, dict):
         raise _fail(name, "room_category", "expected an object {category: [[x1, y1, x2, y2], ...]}")
     for cat, boxes in cats.items():
-        arr = np.asarray(boxes, dtype=np.float64).reshape(-1, 4) if len(boxes) else np.zeros((0, 4))
+        try:
+            arr = np.asarray(boxes, dtype=np.float64)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is None or arr.size % 4 or arr.ndim > 2 or (arr.ndim == 2 and arr.shape[1] != 4):
+            raise _fail(name, f"room_category.{cat}", f"expected a list of [x1, y1, x2, y2] boxes, got {boxes!r:.80}")
+        arr = arr.reshape(-1, 4)
         if not np.all(np.isfinite(arr)):
             raise _fail(name, f"room_category.{cat}", "contains NaN or infinite coordinates")
         for x0, y0, x1, y1 in arr:

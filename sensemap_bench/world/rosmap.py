@@ -44,6 +44,16 @@ def occupancy_from_image(img: np.ndarray, negate: bool, occupied_thresh: float, 
     return occ.astype(np.uint8)
 
 
+def _number(name: str, key: str, value) -> float:
+    """``value`` of the YAML's ``key`` as a float, or an error naming the file and the key."""
+    try:
+        if isinstance(value, bool):  # YAML's yes/true: float() would take it as 1.0
+            raise TypeError
+        return float(value)
+    except (TypeError, ValueError):
+        raise FloorPlanError(f"{name}: {key}: expected a number, got {value!r}") from None
+
+
 def load_rosmap(yaml_path: str | Path, outside: str = "none", mask: str = "auto") -> FloorPlan:
     yaml_path = Path(yaml_path)
     name = str(yaml_path)
@@ -56,23 +66,20 @@ def load_rosmap(yaml_path: str | Path, outside: str = "none", mask: str = "auto"
     for key in ("image", "resolution"):
         if key not in meta:
             raise FloorPlanError(f"{name}: {key}: missing key")
-    try:
-        res = float(meta["resolution"])
-    except (TypeError, ValueError):
-        raise FloorPlanError(f"{name}: resolution: expected a number, got {meta['resolution']!r}") from None
+    res = _number(name, "resolution", meta["resolution"])
     if not np.isfinite(res) or res <= 0:
         raise FloorPlanError(f"{name}: resolution: expected a positive number, got {res}")
     origin = meta.get("origin", [0.0, 0.0, 0.0])
     if not isinstance(origin, (list, tuple)) or len(origin) < 2:
         raise FloorPlanError(f"{name}: origin: expected [x, y, yaw]")
-    ox, oy = float(origin[0]), float(origin[1])
+    ox, oy = (_number(name, "origin", v) for v in origin[:2])
     if not (np.isfinite(ox) and np.isfinite(oy)):
         raise FloorPlanError(f"{name}: origin: NaN or infinite")
     mode = str(meta.get("mode", "trinary"))
     if mode not in ("trinary", "scale", "raw"):
         raise FloorPlanError(f"{name}: mode: expected trinary, scale or raw, got {mode!r}")
-    occ_t = float(meta.get("occupied_thresh", 0.65))
-    free_t = float(meta.get("free_thresh", 0.196))
+    occ_t = _number(name, "occupied_thresh", meta.get("occupied_thresh", 0.65))
+    free_t = _number(name, "free_thresh", meta.get("free_thresh", 0.196))
     if not (0.0 <= free_t <= occ_t <= 1.0):
         raise FloorPlanError(f"{name}: free_thresh/occupied_thresh: expected 0 <= free <= occupied <= 1")
     img_path = Path(meta["image"])
@@ -83,7 +90,10 @@ def load_rosmap(yaml_path: str | Path, outside: str = "none", mask: str = "auto"
     img = cv2.imread(str(img_path), cv2.IMREAD_UNCHANGED)
     if img is None or img.size == 0:
         raise FloorPlanError(f"{name}: image: {img_path} is not a readable image")
-    occ = occupancy_from_image(img, bool(int(meta.get("negate", 0))), occ_t, free_t, mode)
+    negate = str(meta.get("negate", 0)).strip().lower()
+    if negate not in ("0", "1", "false", "true"):
+        raise FloorPlanError(f"{name}: negate: expected 0 or 1, got {meta['negate']!r}")
+    occ = occupancy_from_image(img, negate in ("1", "true"), occ_t, free_t, mode)
     occ, applied = apply_outside(occ, img_path, outside, mask)
     h, w = occ.shape
     # World y of the top image row is oy + h*res; in the y-down plan frame the top row is at 0 + shift.
