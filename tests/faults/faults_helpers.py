@@ -3,8 +3,12 @@ the status of the job's MLflow run (imported by name: pytest puts this folder on
 
 from __future__ import annotations
 
+import logging
+import re
 import subprocess
+import sys
 import time
+from dataclasses import dataclass
 
 from sensemap_bench.tracking.testing import TEST_SEARCHPATH, search
 
@@ -67,3 +71,55 @@ def unet_train_args(conf, root, dataset, epochs: int) -> list[str]:
 
     return ["-cp", str(conf), "model=unet", *base_overrides(root, dataset, epochs), "trainer.batch_size=2",
             "trainer.test.fid=false", "trainer.test.lpips=false", "trainer.grid_every=100"]
+
+
+@dataclass(frozen=True)
+class AppResult:
+    code: int
+    stderr: str
+
+
+def app_in_process(args: list[str], store, monkeypatch, capsys) -> AppResult:
+    """``python -m sensemap_bench *args`` run in this process: Hydra's real ``main`` with its exit code
+    and its stderr, on the test's own store, in about a second (a subprocess spends 5-10 s importing)."""
+    import hydra._internal.utils as hydra_utils
+
+    from sensemap_bench.app import main
+
+    monkeypatch.setenv("SENSEMAP_ROOT", str(store.root))
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", store.uri)
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
+    # Hydra re-raises instead of printing its one-line report when a trace function is set (coverage)
+    monkeypatch.setattr(hydra_utils, "is_under_debugger", lambda: False)
+    monkeypatch.setattr(sys, "argv", ["sensemap_bench", *args])
+    root = logging.getLogger()
+    handlers, level = root.handlers[:], root.level
+    capsys.readouterr()
+    try:
+        main()
+        code = 0
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 1
+    finally:  # Hydra's job logging replaced the root handlers (a console one on the captured stdout)
+        for handler in root.handlers:
+            if handler not in handlers:
+                handler.close()
+        root.handlers[:] = handlers
+        root.setLevel(level)
+    return AppResult(code, capsys.readouterr().err)
+
+
+def job_failed(res: AppResult, kind: str, message: str) -> str:
+    """Exit 1 and the job's whole error on one line, ``<kind>: <message...> (traceback: ... of MLflow
+    run <id>)``; returns that run's id."""
+    assert res.code == 1, (res.code, res.stderr[-3000:])
+    line = one_line(res.stderr, message)
+    found = re.fullmatch(rf"{kind}: (.*) \(traceback: artifact error/traceback\.txt of MLflow run (\w+)\)", line)
+    assert found and message in found.group(1), line
+    return found.group(2)
+
+
+def run_status(uri: str, run_id: str) -> str:
+    from mlflow.tracking import MlflowClient
+
+    return MlflowClient(uri).get_run(run_id).info.status
