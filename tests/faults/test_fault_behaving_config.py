@@ -22,8 +22,10 @@ REFUSED = {
     "append-to-existing-key": (["+seed=3"], "Could not append to config. An item is already at 'seed'."),
     "interpolation-unresolvable": (
         ["seed=${nope}", "++pretrained=false"],
-        "ConfigError: seed='${nope}': cannot be resolved (Interpolation key 'nope' not found) "
-        "(no MLflow run was opened)",
+        (
+            "ConfigError: seed='${nope}': cannot be resolved (Interpolation key 'nope' not found) "
+            "(no MLflow run was opened)"
+        ),
     ),
 }
 

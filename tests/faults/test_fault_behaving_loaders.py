@@ -103,8 +103,8 @@ def _ros_explore(tmp):
     path = rosmap(tmp, ROS_YAML, image=False)
     args = ["task=explore", "dataset=rosmap", f"dataset.source.root={path.parent}", "task.split=all",
             "task.workers=1", "task.progress=false"]
-    return args, path, "ValueError", f"task=explore: no usable map and start: {{file}}: image: file " \
-        f"{path.parent / 'map.pgm'} does not exist"
+    message = f"task=explore: no usable map and start: {{file}}: image: file {path.parent / 'map.pgm'} does not exist"
+    return args, path, "ValueError", message
 
 
 SCALE = "<Scale PixelDistance='1' RealDistance='1'/>"
