@@ -373,7 +373,7 @@ def demo_episode(max_steps: int | None = None) -> dict:
     pred, which = demo_predictor()
     explorer = build_explorer(cfg.explorer, ws, predictor=pred, grid=world.grid)
     pose, seed = starts_for(world, int(cfg.task.seed), 1)[0]
-    lidar = Lidar(beams=ws.beams, range_px=ws.range_px, noise_std_px=ws.noise_std_px, seed=seed % (2**32))
+    lidar = ws.lidar_for(seed)
     episode = OmegaConf.to_container(cfg.task.episode, resolve=True)
     if max_steps is not None:
         episode["max_steps"] = min(int(episode["max_steps"]), max_steps)

@@ -39,8 +39,12 @@ def project_root() -> Path:
 
 
 def register_resolvers() -> None:
+    """The ``sb.root`` resolver and the structured schemas the config groups name (``world/schema``)."""
+    from sensemap_bench.world.config import register_schema
+
     if not OmegaConf.has_resolver("sb.root"):
         OmegaConf.register_new_resolver("sb.root", lambda: str(project_root()))
+    register_schema()
 
 
 register_resolvers()

@@ -129,7 +129,12 @@ def _value(cfg: DictConfig, key: str) -> Any:
 
 
 def describe(value: Any) -> str:
-    return repr(value) if isinstance(value, str) else str(value)
+    """The value as the user typed it: a typed schema (``world/schema``) turns ``0`` into ``0.0``."""
+    if isinstance(value, str):
+        return repr(value)
+    if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
+        return str(int(value))
+    return str(value)
 
 
 def faults(cfg: DictConfig, rules: Iterable[Rule] = RULES) -> list[str]:

@@ -29,6 +29,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from sensemap_bench.data import layout
 from sensemap_bench.data.identity import crop_size_of
+from sensemap_bench.world.config import make_lidar
 from sensemap_bench.world.types import UNKNOWN
 
 log = logging.getLogger(__name__)
@@ -83,11 +84,11 @@ class SimSettings:
             sample_offset=int(d.get("sample_offset", 0)),
             frame_px=int(d.get("frame_px", 0) or 0),
             meters_per_pixel=float(w.meters_per_pixel),
-            robot_radius_m=float(OmegaConf.select(w, "robot.radius_m", default=0.2)),
-            lidar=plain(w.get("lidar")),
+            robot_radius_m=float(w.robot.radius_m),
+            lidar=plain(w.lidar),
             policy=plain(d.policy),
             episode=plain(d.get("episode")),
-            pad_px=int(OmegaConf.select(w, "pad_px", default=8)),
+            pad_px=int(w.pad_px),
         )
 
 
@@ -160,18 +161,6 @@ def iter_jobs(cfg: DictConfig) -> Iterator[MapJob]:
 # --------------------------------------------------------------------------------------------------
 
 
-def make_lidar(settings: SimSettings, seed: int):
-    from sensemap_bench.world.lidar import Lidar
-
-    kwargs = {k: v for k, v in settings.lidar.items() if k != "_target_"}
-    if "range_px" not in kwargs:
-        kwargs["range_px"] = settings.crop_size // 2  # the paper's local map is 2L × 2L
-    target = settings.lidar.get("_target_")
-    if target:
-        return instantiate({"_target_": target, **kwargs, "seed": seed})
-    return Lidar(**kwargs, seed=seed)
-
-
 def crop_pair(obs_map: np.ndarray, grid: np.ndarray, pose, settings: SimSettings) -> tuple[np.ndarray, np.ndarray]:
     """Encoded (obs, gt) images of the robot-centred window (frame drawn when configured)."""
     from sensemap_bench.world.observation import local_crop
@@ -218,7 +207,7 @@ def simulate_map(job: MapJob, settings: SimSettings) -> tuple[list[ShardSample],
     for start in range(settings.starts_per_map):
         rng = np.random.default_rng(map_seed(settings, job, start))
         pose0 = world.sample_start(rng)
-        lidar = make_lidar(settings, seed=int(rng.integers(2**31 - 1)))
+        lidar = make_lidar(settings.lidar, seed=int(rng.integers(2**31 - 1)))
         explorer = instantiate(settings.policy)
         taken: list[ShardSample] = []
 

@@ -43,33 +43,10 @@ from sensemap_bench.report.schema import (
     TAG_PREDICTOR_RUN,
 )
 from sensemap_bench.workers import portable_errors
+from sensemap_bench.world.config import WorldSettings
 from sensemap_bench.world.types import Pose
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class WorldSettings:
-    """The world parameters an episode needs, read from ``cfg.world`` (names per the world config)."""
-
-    meters_per_pixel: float
-    robot_radius_px: float
-    beams: int
-    range_px: float
-    noise_std_px: float
-    crop_half_px: int
-
-    @staticmethod
-    def from_cfg(cfg: DictConfig) -> WorldSettings:
-        w = cfg.world
-        mpp = float(w.meters_per_pixel)
-        lidar = w.get("lidar") or {}
-        robot = w.get("robot") or {}
-        radius_m = robot.get("radius_m", w.get("robot_radius_m", 0.2))
-        range_px = lidar.get("range_px") or (float(lidar.get("range_m", 8.0)) / mpp)
-        half = int(w.get("crop_half_px") or round(float(range_px)))
-        return WorldSettings(mpp, float(radius_m) / mpp, int(lidar.get("beams", 720)), float(range_px),
-                             float(lidar.get("noise_std_px", 0.0)), half)
 
 
 # --------------------------------------------------------------------------- maps and starts
@@ -94,7 +71,7 @@ def test_worlds(cfg: DictConfig, ws: WorldSettings, n_maps: int) -> list:
     for job in iter_jobs(cfg):
         if split_of(job.source_index, ratio) != "test":
             continue
-        world = rasterize(job.plan, ws.meters_per_pixel, ws.robot_radius_px)
+        world = rasterize(job.plan, ws.meters_per_pixel, ws.robot_radius_px, ws.pad_px)
         if not world.start_mask.any():
             log.warning("map %s%s has no valid start for radius %.1f px; skipped", world.map_id,
                         f" ({world.meta['file']})" if (world.meta or {}).get("file") else "", ws.robot_radius_px)
@@ -327,13 +304,10 @@ def _run_one(job: tuple) -> EpisodeResult:
 
 
 def _episode(job: tuple) -> EpisodeResult:
-    from sensemap_bench.world.lidar import Lidar
-
     world, start, seed, keep_maps = job
     ws: WorldSettings = _STATE["ws"]
     explorer = build_explorer(_STATE["explorer_cfg"], ws, _STATE["predictor"], world.grid)
-    lidar = Lidar(beams=ws.beams, range_px=ws.range_px, noise_std_px=ws.noise_std_px, seed=seed % (2**32))
-    return run_episode(world, explorer, lidar, start, _STATE["settings"], keep_maps=keep_maps)
+    return run_episode(world, explorer, ws.lidar_for(seed), start, _STATE["settings"], keep_maps=keep_maps)
 
 
 def run_episodes(jobs: list[tuple], explorer_cfg: dict, ws: WorldSettings, settings: EpisodeSettings,
@@ -384,8 +358,7 @@ def _maps_and_starts(cfg: DictConfig, ws: WorldSettings) -> tuple[list, list[Sta
     if split == "test":
         worlds, errors = test_worlds(cfg, ws, int(t.maps)), []
     elif split == "all":
-        worlds, errors = all_worlds(cfg, ws.meters_per_pixel, ws.robot_radius_px, 2 * ws.crop_half_px,
-                                    int(OmegaConf.select(cfg, "world.pad_px", default=8)))
+        worlds, errors = all_worlds(cfg, ws.meters_per_pixel, ws.robot_radius_px, 2 * ws.crop_half_px, ws.pad_px)
     else:
         raise ValueError(f"task.split: expected 'test' (the dataset's test maps) or 'all' (every map), got {split!r}")
     if t.get("starts_file"):

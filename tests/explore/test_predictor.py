@@ -146,7 +146,7 @@ def test_checkpoint_of_a_real_fit_describes_itself_and_loads_through_the_explore
         pred = load_predictor(**choice.source)
         assert pred.input_px == 32
         np.testing.assert_allclose(pred(x), want, atol=1e-4)
-        sensemap = build_explorer(explorer, WorldSettings(0.05, 2.0, 90, 16.0, 0.0, 16), predictor=pred)
+        sensemap = build_explorer(explorer, WorldSettings(0.05, 2.0, crop_half_px=16), predictor=pred)
         assert sensemap.predictor is pred and sensemap.crop_px == 32
 
 
