@@ -9,7 +9,7 @@ crops read at 64 px, as ``experiment=demo`` loads them), two Lightning fits of t
 module over PNGs on disk are timed in one interleaved run (``timing.interleaved``: the same warm-up
 and repeats, A B A B, so load from other processes hits both alike):
 
-* tuned: the trainer's defaults (``trainer.threads: auto``, ``precision: auto``, ``channels_last:
+* tuned: the trainer's defaults (``task.threads: auto``, ``precision: auto``, ``channels_last:
   auto``, ``optimizer.fused: true``, ``cache_decoded: true``; see ``sensemap_bench/train/speed.py``):
   ``train_samples_per_s.<model>_<loss>``;
 * reference, plain fp32 eager: every switch off (torch's default threads, ``32-true``, NCHW, foreach
@@ -72,8 +72,8 @@ CASES = ("unet_mse", "unet_mix", "sensemapnet_mse", "sensemapnet_mix", "sensemap
 #: each model's table loss (Tables 4-5: hybrid for the supervised models; LaMa its own protocol)
 TABLE_LOSS = {"unet": "mix", "sensemapnet": "mix", "sensemapnet_large": "mix", "lama_fourier": "lama"}
 PAPER = {"epochs": 300, "samples": 23049, "train_share": 0.75, "size": 640}
-PLAIN = ["trainer.threads=null", "trainer.precision=32-true", "trainer.channels_last=false",
-         "trainer.optimizer.fused=false", "trainer.cache_decoded=false"]
+PLAIN = ["task.threads=null", "trainer.precision=32-true", "task.channels_last=false",
+         "optimizer.fused=false", "datamodule.cache=false"]
 DEFAULT_THREADS = torch.get_num_threads()
 DEMO_CROP, DEMO_SIZE = 128, 64  # experiment=demo: 128-px crops, loader.resize 64
 
@@ -131,15 +131,15 @@ class TrainPath:
 
     def __init__(self, cfg, root: Path, names: list[str], batch: int, batches: int, warm: int,
                  threads: int | None = None):
-        t = cfg.trainer
+        t, dm = cfg.trainer, cfg.datamodule
         torch.manual_seed(0)  # the same initial weights for every path
         self.module, self.tags = build_module(cfg)
         self.precision = speed.resolve_precision(t.precision)
-        if speed.resolve_channels_last(t.channels_last, self.precision):
+        if speed.resolve_channels_last(cfg.task.channels_last, self.precision):
             self.module.to(memory_format=torch.channels_last)
-        self.threads = threads or speed.resolve_threads(t.threads) or DEFAULT_THREADS
-        data = SenseMapDataset(root, "train", names=names, resize=DEMO_SIZE, cache=bool(t.cache_decoded))
-        self.loader = DataLoader(data, batch_size=batch, shuffle=True, num_workers=int(t.num_workers),
+        self.threads = threads or speed.resolve_threads(cfg.task.threads) or DEFAULT_THREADS
+        data = SenseMapDataset(root, "train", names=names, resize=DEMO_SIZE, cache=bool(dm.cache))
+        self.loader = DataLoader(data, batch_size=batch, shuffle=True, num_workers=int(dm.num_workers),
                                  drop_last=True, generator=torch.Generator().manual_seed(0))
         self.batch, self.batches, self.warm = batch, batches, warm
         self.deterministic = bool(t.deterministic)
@@ -240,7 +240,7 @@ def memory_child(case: str, size: int, batch: int, meta: bool) -> dict:
     model, loss = split_case(case)
     extra = [f"model.img_size={size}"] if "sensemapnet" in model else []
     cfg = model_cfg(model, loss, extra)
-    speed.apply_threads(cfg.trainer.threads)
+    speed.apply_threads(cfg.task.threads)
     device = torch.device("meta" if meta else "cpu")
     torch.manual_seed(0)
     module, _ = build_module(cfg)
@@ -252,7 +252,7 @@ def memory_child(case: str, size: int, batch: int, meta: bool) -> dict:
         x[:, 0, : size // 2] = 1.0
     y = (torch.rand(batch, 1, size, size) > 0.7).float().to(device)
     params = [p for p in module.parameters() if p.requires_grad]
-    opt = torch.optim.Adam(params, lr=1e-3, fused=bool(cfg.trainer.optimizer.fused) and not meta)
+    opt = torch.optim.Adam(params, lr=1e-3, fused=bool(cfg.optimizer.fused) and not meta)
     rss0 = peak_rss_mb()
     tracker = LiveTensors()
     with tracker:
@@ -302,8 +302,8 @@ def paper_hours(rate_640: float) -> float:
 def bench_case(case: str, root: Path, names: list[str], batch: int, batches: int, repeats: int,
                warm_fits: int, extra: list[str]) -> dict:
     model, loss = split_case(case)
-    tuned_cfg = model_cfg(model, loss, [f"trainer.batch_size={batch}", *extra])
-    plain_cfg = model_cfg(model, loss, [f"trainer.batch_size={batch}", *PLAIN, *extra])
+    tuned_cfg = model_cfg(model, loss, [f"datamodule.batch_size={batch}", *extra])
+    plain_cfg = model_cfg(model, loss, [f"datamodule.batch_size={batch}", *PLAIN, *extra])
     tuned = TrainPath(tuned_cfg, root, names, batch, batches, warm=1)
     plain = TrainPath(plain_cfg, root, names, batch, batches, warm=1)
     same = TrainPath(plain_cfg, root, names, batch, batches, warm=1, threads=tuned.threads)
@@ -343,7 +343,7 @@ def main() -> None:
         print(json.dumps(memory_child(case, int(size), int(b), bool(int(meta)))))
         return
     cases = [c for c in args.cases.split(",") if c]
-    batch = args.batch or int(model_cfg("sensemapnet", "mse", []).trainer.batch_size)
+    batch = args.batch or int(model_cfg("sensemapnet", "mse", []).datamodule.batch_size)
     out = Path(args.out)
     if args.memory_only:
         flat = json.loads(out.read_text()) if out.is_file() else {"hardware": cpu_summary()}
@@ -354,7 +354,7 @@ def main() -> None:
     batches, repeats, warm_fits = (1, 2, 0) if args.quick else (3, 4, 1)
     repeats = args.repeats or repeats
     load_start = os.getloadavg()
-    threads = speed.resolve_threads(model_cfg("sensemapnet", "mse", []).trainer.threads) or DEFAULT_THREADS
+    threads = speed.resolve_threads(model_cfg("sensemapnet", "mse", []).task.threads) or DEFAULT_THREADS
     peak = matmul_peak(threads)
     best_peak = max(peak.values())
     flat: dict[str, object] = {

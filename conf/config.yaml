@@ -6,9 +6,14 @@ defaults:
   - tracking: sqlite
   - world: default
   - dataset: procedural
+  - datamodule: default
   - model: sensemapnet
   - loss: mse
+  - optimizer: adam
   - trainer: cpu
+  - callbacks: default
+  - evaluation: default
+  - lama: default
   - explorer: frontier
   - predictor: torch
   - task: train

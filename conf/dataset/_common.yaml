@@ -1,6 +1,10 @@
 # Build settings shared by every dataset choice (not a choice itself: it has no `source`).
 # A dataset is identified by a hash of these settings, its source and the world's resolution, LiDAR
 # and robot (sensemap_bench/data/identity.py), and built into ${paths.datasets}/<name>-<hash>/.
+defaults:
+  - /explorer@policy: _classic
+  - /episode@episode: default
+  - _self_
 
 # Side of the robot-centred crop, px; null = 2L = 2 * world.crop_half_px (the LiDAR range, paper Eq. 2).
 crop_size: null
@@ -19,24 +23,12 @@ seed: ${seed}
 # Width (px) of an obstacle frame drawn around every observation crop; 0 = off (the published
 # observations appear to carry a 2-px one: Table 1's minimum obstacle count is 5,120 = 4 × 640 × 2).
 frame_px: 0
-# The policy that drives the robot while crops are taken (the classic frontier explorer).
-policy:
-  _target_: baselines.frontier.FrontierExplorer
-  min_cluster_m: 0.25
-  goal_tolerance_m: 0.1
-  frontier_connectivity: 8
-# Episode limits/motion (sensemap_bench.explore.episode.EpisodeSettings); max_steps follows the sampling.
-# 0.75 m steps (the explorer's default is 0.25 m): the scans in between would add little to a crop
-# and every step costs a re-plan (paper preset: 23,049 crops in ~17 minutes on two cores).
+# The policy that drives the robot while crops are taken: the classic frontier rules
+# (explorer/_classic.yaml, from the defaults list above).
+# Episode limits/motion (episode/default.yaml); max_steps follows the sampling. 0.75 m steps (the
+# explorer's default is 0.25 m): the scans in between would add little to a crop and every step costs
+# a re-plan (paper preset: 23,049 crops in ~17 minutes on two cores).
 episode:
   step_m: 0.75
 # Processes simulating maps (not part of the dataset's identity).
 workers: 2
-# How the training DataModule reads it (not part of the dataset's identity).
-loader:
-  resize: null
-  val_fraction: 0.1
-  gt_threshold: 0.5
-  # true: decode and hash every file against the manifest before training (counts, names and sizes
-  # of both splits are checked on every load)
-  verify: false

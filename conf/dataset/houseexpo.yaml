@@ -1,10 +1,6 @@
-# Crops from the real HouseExpo houses (../shared/data/houseexpo; ids in sorted, i.e. random hex, order).
+# Crops from the real HouseExpo houses (../shared/data/houseexpo).
 defaults:
   - _common
+  - /source@source: houseexpo
   - _self_
 name: houseexpo
-source:
-  _target_: sensemap_bench.world.sources.HouseExpoSource
-  root: ${paths.shared_data}/houseexpo
-  split: null
-  limit: null

@@ -2,20 +2,14 @@
 # missing (a fresh clone without ../shared/data), the `fallback` dataset is built instead.
 defaults:
   - _common
+  - /source@parts.kth: kth
+  - /source@parts.houseexpo: houseexpo
+  - /source@fallback.source: procedural
   - _self_
 name: kth_houseexpo
+# the sources in the order they are interleaved (`parts` only names them: it is not part of the id)
 source:
-  - _target_: sensemap_bench.world.sources.KTHSource
-    root: ${paths.shared_data}/kth_floorplans/xml
-    limit: null
-  - _target_: sensemap_bench.world.sources.HouseExpoSource
-    root: ${paths.shared_data}/houseexpo
-    split: null
-    limit: null
+  - ${..parts.kth}
+  - ${..parts.houseexpo}
 fallback:
   name: procedural
-  source:
-    _target_: sensemap_bench.world.sources.ProceduralSource
-    n_plans: 2000
-    seed: ${seed}
-    kinds: [office, hospital, apartment]

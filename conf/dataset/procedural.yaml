@@ -1,10 +1,6 @@
 # Crops from the procedural floor-plan generator (offices, hospital wings, apartments): no data needed.
 defaults:
   - _common
+  - /source@source: procedural
   - _self_
 name: procedural
-source:
-  _target_: sensemap_bench.world.sources.ProceduralSource
-  n_plans: 2000
-  seed: ${seed}
-  kinds: [office, hospital, apartment]

@@ -10,15 +10,16 @@ world:
     range_px: 64
 dataset:
   samples: 2000
-  loader:
-    resize: 64
-# Training (issue 14): every Table 4/5 model sees 4 x 60 batches x 8 = 1,920 training samples (each
-# epoch a random 60-batch share of the training set); the explorers use the hybrid-loss models themselves.
+datamodule:
+  resize: 64
+  # Training (issue 14): every Table 4/5 model sees 4 x 60 batches x 8 = 1,920 training samples (each
+  # epoch a random 60-batch share of the training set); the explorers use the hybrid-loss models themselves.
+  batch_size: 8
 trainer:
   max_epochs: 4
-  batch_size: 8
   limit_train_batches: 60
   limit_val_batches: 2
+evaluation:
   test:
     max_batches: 4
     latency_reps: 5

@@ -25,3 +25,14 @@ dataset:
   # coverage) give up to 24,300 crops, enough for 23,049; each start's crops do not depend on how
   # many starts there are, so a build with fewer starts is a subset of this one
   starts_per_map: 30
+# Training on the GPU (issue 6): 16 crops a batch read by 8 loader processes, a prediction grid every
+# 10 epochs and LPIPS every validation epoch.
+datamodule:
+  batch_size: 16
+  num_workers: 8
+callbacks:
+  tracking:
+    grid_every: 10
+evaluation:
+  val:
+    lpips: true

@@ -1,9 +1,9 @@
 # SenseMap explorer (paper Alg. 1, Sec. 4.4): frontiers on the fused predicted map M_PROB.
+defaults:
+  - _classic
+  - _self_
 name: sensemap
 _target_: sensemap_bench.explore.sensemap_explorer.SenseMapExplorer
-min_cluster_m: 0.25
-goal_tolerance_m: 0.1
-frontier_connectivity: 8
 # drive the any-angle shortcut of each grid path, not its cell-centre staircase (explore/smoothing.py)
 smooth_paths: true
 # Eq. 6 fusion weight of a new prediction

@@ -1,5 +1,5 @@
 # @package _global_
-# python -m sensemap_bench task=evaluate run_id=<training run id> [pretrained=true] [trainer.test.fid=false]
+# python -m sensemap_bench task=evaluate run_id=<training run id> [pretrained=true] [evaluation.test.fid=false]
 # Re-tests a training run's checkpoint into a new, linked run (see sensemap_bench/tasks/evaluate.py).
 task:
   name: evaluate

@@ -14,6 +14,6 @@ reports_dir: ${paths.reports}
 qualitative: true
 max_images: 8
 # the claims' "lightweight" check times the four Table 5 models in this run at the study's model input
-# side (the demo reads its crops at dataset.loader.resize; null: 640, the paper's); false: not judged
+# side (the demo reads its crops at datamodule.resize; null: 640, the paper's); false: not judged
 claims_latency: true
-claims_latency_px: ${oc.select:dataset.loader.resize,null}
+claims_latency_px: ${oc.select:datamodule.resize,null}

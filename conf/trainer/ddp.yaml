@@ -1,7 +1,7 @@
 # Data-parallel training (Lightning DDP): `devices` processes per node x `num_nodes` nodes, one
 # gradient all-reduce per step (NCCL on GPUs, gloo on CPUs: Lightning's choice per accelerator).
-# Everything else (epochs, optimiser, checkpoints) as the single-GPU trainer. The effective batch is
-# batch_size x devices x num_nodes.
+# Everything else (epochs, precision) as the single-GPU trainer. The effective batch is
+# datamodule.batch_size x devices x num_nodes.
 #   one node, 4 GPUs:  python -m sensemap_bench trainer=ddp trainer.devices=4
 #   SLURM, 2 nodes x 4 GPUs: -m hydra/launcher=slurm hydra.launcher.nodes=2
 #       hydra.launcher.gpus_per_node=4 hydra.launcher.tasks_per_node=4 trainer=ddp trainer.devices=4
@@ -15,7 +15,6 @@ defaults:
   - gpu
   - _self_
 
-name: ddp
 devices: 2
 num_nodes: 1
 strategy: ddp

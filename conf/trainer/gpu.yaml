@@ -1,16 +1,12 @@
-# The paper's training on one GPU: 300 epochs, bf16 autocast, lr 1e-3 then 1e-4 after epoch 150.
+# The paper's training on one GPU: 300 epochs, bf16 autocast (the lr drop after epoch 150 is the
+# optimizer's). experiment=paper adds the GPU-sized batch, loader workers and image cadence.
 defaults:
   - cpu
   - _self_
 
-name: gpu
 accelerator: gpu
 devices: 1
 precision: bf16-mixed
 max_epochs: 300
-batch_size: 16
-num_workers: 8
 deterministic: false
-grid_every: 10
-val_lpips: true
 log_every_n_steps: 50

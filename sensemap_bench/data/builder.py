@@ -77,10 +77,17 @@ class BuildReport:
         return self.samples / self.seconds if self.seconds > 0 else float("nan")
 
 
+def val_fraction_of(cfg: DictConfig) -> float:
+    """The share of training maps the DataModule holds out for validation (``datamodule.val_fraction``)."""
+    from omegaconf import OmegaConf
+
+    return float(OmegaConf.select(cfg, "datamodule.val_fraction", default=0.1))
+
+
 def split_fault(train: int, test: int, maps_train: int, maps_test: int, val_fraction: float = 0.1) -> str | None:
     """Why a dataset with these counts cannot serve training and testing (None when it can).
 
-    Training carves its validation maps from the train split (``dataset.loader.val_fraction``), so it
+    Training carves its validation maps from the train split (``datamodule.val_fraction``), so it
     needs two train maps; the test metrics need two test samples (as ``tasks.train.check_split_sizes``)."""
     need_maps = 2 if val_fraction > 0 else 1
     if maps_train >= need_maps and train > 0 and test >= 2:
@@ -101,7 +108,7 @@ def check_report_splits(report: BuildReport, cfg: DictConfig) -> None:
     if not report.maps:  # a foreign dataset: no map information, the loader checks it
         return
     fault = split_fault(report.train, report.test, report.maps.get("train", 0), report.maps.get("test", 0),
-                        float((cfg.dataset.get("loader") or {}).get("val_fraction", 0.1)))
+                        val_fraction_of(cfg))
     if fault:
         raise _split_error(report.dataset_id, fault, cfg)
 
@@ -314,7 +321,7 @@ def build_dataset(cfg: DictConfig, progress: bool = True, workers: int | None = 
             n = {s: sum(r.split == s for r in selected) for s in layout.SPLITS}
             m = {s: len(v) for s, v in layout.maps_by_split(selected).items()}
             fault = split_fault(n["train"], n["test"], m["train"], m["test"],
-                                float((cfg.dataset.get("loader") or {}).get("val_fraction", 0.1)))
+                                val_fraction_of(cfg))
             if fault:
                 raise _split_error(ident, fault, cfg)
         _assemble(partial, shards_dir, used, selected, dest, config_text(cfg, ident))

@@ -226,3 +226,27 @@ class SenseMapDataModule(LightningDataModule):
     def test_dataloader(self) -> DataLoader:
         self.setup()
         return self._loader(self.test_set, shuffle=False, salt=3)
+
+
+#: Where a config written before the ``datamodule`` node (issue 16) kept each of its settings: the
+#: stored config of an older training run, which ``task=evaluate`` reads the test split with.
+LEGACY_KEYS = {"batch_size": "trainer.batch_size", "num_workers": "trainer.num_workers",
+               "drop_last": "trainer.drop_last", "cache": "trainer.cache_decoded",
+               "resize": "dataset.loader.resize", "val_fraction": "dataset.loader.val_fraction",
+               "gt_threshold": "dataset.loader.gt_threshold", "validate": "dataset.loader.verify"}
+
+
+def datamodule_node(cfg):
+    """``cfg.datamodule`` (``conf/datamodule``), or for an older run's stored config the same
+    settings read from where that config kept them (``LEGACY_KEYS``)."""
+    from omegaconf import OmegaConf
+
+    node = cfg.get("datamodule")
+    if node is not None:
+        return node
+    out = {"_target_": f"{__name__}.SenseMapDataModule", "seed": int(cfg.seed), "drop_last": True}
+    for key, old in LEGACY_KEYS.items():
+        value = OmegaConf.select(cfg, old, default=None)
+        if value is not None:
+            out[key] = value
+    return OmegaConf.create(out)

@@ -18,8 +18,9 @@ from omegaconf import DictConfig, OmegaConf
 
 log = logging.getLogger(__name__)
 
-# Keys of the ``dataset`` node that never change the files written.
-NON_CONTENT_KEYS = frozenset({"name", "workers", "loader", "progress", "root", "fallback"})
+# Keys of the ``dataset`` node that never change the files written (``parts``: the named source nodes
+# a list ``source`` is made of, conf/dataset/kth_houseexpo.yaml).
+NON_CONTENT_KEYS = frozenset({"name", "workers", "loader", "progress", "root", "fallback", "parts"})
 # The parts of the ``world`` node the builder uses (its source nodes and crop default are elsewhere).
 WORLD_KEYS = ("meters_per_pixel", "pad_px", "robot", "lidar")
 # Path prefixes replaced by their config names, so the id does not depend on where the checkout is.
@@ -106,11 +107,24 @@ def build_spec(cfg: DictConfig | Mapping[str, Any]) -> dict[str, Any]:
         dataset.pop(key, None)
     world = _plain(cfg.get("world")) or {}
     dataset["crop_size"] = crop_size_of(dataset, world)
+    if isinstance(dataset.get("episode"), dict):
+        dataset["episode"] = episode_spec(dataset["episode"])
     paths = _plain(cfg.get("paths")) or {}
     prefixes = sorted(((os.path.normpath(str(paths[k])), k) for k in PATH_KEYS if paths.get(k)),
                       key=lambda p: -len(p[0]))
     spec = {"dataset": dataset, "world": {k: world[k] for k in WORLD_KEYS if k in world}}
     return _portable(spec, prefixes)
+
+
+def episode_spec(episode: Mapping[str, Any]) -> dict[str, Any]:
+    """``dataset.episode`` without the fields at ``EpisodeSettings``' defaults: they write the same
+    bytes spelled out or not, so the id does not change when the episode group spells them out."""
+    from dataclasses import MISSING, fields
+
+    from sensemap_bench.explore.episode import EpisodeSettings
+
+    defaults = {f.name: f.default for f in fields(EpisodeSettings) if f.default is not MISSING}
+    return {k: v for k, v in episode.items() if k not in defaults or v != defaults[k]}
 
 
 def crop_size_of(dataset: Mapping[str, Any], world: Mapping[str, Any]) -> int:
@@ -125,11 +139,11 @@ def crop_size_of(dataset: Mapping[str, Any], world: Mapping[str, Any]) -> int:
 
 
 def input_px_of(cfg: DictConfig | Mapping[str, Any]) -> int:
-    """Side of the crops a model trained on ``cfg``'s dataset sees: the loader's ``resize``, else the
-    stored crop side (an existing ``dataset.root``: its first sample; else ``crop_size_of``). The
+    """Side of the crops a model trained on ``cfg``'s dataset sees: the DataModule's ``resize``, else
+    the stored crop side (an existing ``dataset.root``: its first sample; else ``crop_size_of``). The
     explorer's predictor must have been trained at this size."""
     dataset = _plain(cfg["dataset"])
-    resize = (dataset.get("loader") or {}).get("resize")
+    resize = (_plain(cfg.get("datamodule")) or {}).get("resize")
     if resize:
         return int(resize)
     if dataset.get("root"):

@@ -76,7 +76,7 @@ def _input_px(full_cfg: Mapping | None, model_cfg: Mapping, hparams: Mapping) ->
             return int(src[key])
     if full_cfg is not None:
         ds = full_cfg.get("dataset") or {}
-        loader = ds.get("loader") or {}
+        loader = full_cfg.get("datamodule") or ds.get("loader") or {}  # ds.loader: configs before issue 16
         # what the model was trained on: the loader's resize, else the stored crop side (null = 2L)
         for v in (loader.get("resize"), ds.get("input_px"), ds.get("resize"), ds.get("crop_size")):
             if isinstance(v, (int, float)) and v:

@@ -10,7 +10,7 @@ What is rebuilt from the source run: its resolved config (artifact ``config/conf
 dataset, seed) and its checkpoint (artifact ``checkpoints/best.ckpt``, else the local file in its
 ``checkpoint_dir`` tag; ``task.checkpoint=last`` for the last one). What comes from this command:
 ``pretrained`` (ImageNet or seeded random LPIPS/FID backbones; the run is tagged ``weights``
-accordingly), ``trainer.test.*`` (LPIPS/FID on or off, latency repetitions), the device, and
+accordingly), ``evaluation.test.*`` (LPIPS/FID on or off, latency repetitions), the device, and
 ``predictor.*``: the model is evaluated (and its latency timed) in its deployed form, e.g.
 ``predictor.backend=onnxruntime predictor.precision=int8`` (tags ``predictor_backend/precision/threads``).
 """

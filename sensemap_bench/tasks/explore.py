@@ -155,9 +155,10 @@ class PredictorChoice:
 
 
 def _px_from_params(params: dict[str, str]) -> str | None:
-    """Input side of a training run logged before the ``input_px`` tag: its config's resize, crop size
-    or 2·crop_half_px, read from the flattened-config params."""
-    for key, factor in (("dataset.loader.resize", 1), ("dataset.crop_size", 1), ("world.crop_half_px", 2)):
+    """Input side of a training run logged before the ``input_px`` tag: its config's resize (where
+    the config of its day kept it), crop size or 2·crop_half_px, read from the flattened-config params."""
+    for key, factor in (("datamodule.resize", 1), ("dataset.loader.resize", 1), ("dataset.crop_size", 1),
+                        ("world.crop_half_px", 2)):
         value = params.get(key)
         if value not in (None, "", "None", "null"):
             return str(factor * int(float(value)))

@@ -7,7 +7,12 @@ again with the same command continues after its last finished epoch, into the sa
 resumed) run clears the folder first: a finished run's checkpoints never leak into a new run.
 
 Protocols: ``supervised`` (``loss=`` applies, ``train.module.MapPredictionModule``) and ``lama``
-(``train.lama.LamaModule``); ``trainer.protocol: auto`` picks ``lama`` for LaMa-Fourier.
+(``train.lama.LamaModule``); ``task.protocol: auto`` picks ``lama`` for LaMa-Fourier.
+
+Each runtime object comes from its own config node: the DataModule from ``datamodule``, the
+optimiser and schedule from the ``optimizer`` partial, the Lightning Trainer from ``trainer``, its
+callbacks from ``callbacks``, validation and test metrics from ``evaluation`` and LaMa's module
+from ``lama``.
 """
 
 from __future__ import annotations
@@ -26,11 +31,11 @@ from sensemap_bench.tracking.inputs import log_dataset
 from sensemap_bench.tracking.run import TAG_PREFIX, TrackedRun, run_key
 from sensemap_bench.train import checkpoints as ck
 from sensemap_bench.train import speed
-from sensemap_bench.train.callbacks import MlflowTracking, count_parameters
+from sensemap_bench.train.callbacks import count_parameters
 from sensemap_bench.train.evaluation import EvalSettings, evaluate_predictor, log_results
 from sensemap_bench.train.lama import LamaModule, LamaWeights
 from sensemap_bench.train.module import MapPredictionModule, load_weights
-from sensemap_bench.train.schedule import OptimSettings
+from sensemap_bench.train.schedule import optim_settings
 
 log = logging.getLogger(__name__)
 
@@ -38,7 +43,7 @@ log = logging.getLogger(__name__)
 # warns about every such module at each fit start.
 warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode at the start of training")
 
-#: Models whose own training protocol ``trainer.protocol: auto`` selects (by ``model._target_``).
+#: Models whose own training protocol ``task.protocol: auto`` selects (by ``model._target_``).
 NATIVE_PROTOCOLS: dict[str, str] = {"baselines.lama_fourier.LamaFourier": "lama"}
 PROTOCOLS = ("supervised", "lama")
 #: the report's header shows it per model (issue 14: the demo's training budget)
@@ -52,47 +57,32 @@ def pretrained_flag(cfg: DictConfig) -> bool:
 
 
 def protocol_of(cfg: DictConfig) -> str:
-    choice = str(cfg.trainer.get("protocol", "auto"))
+    choice = str(OmegaConf.select(cfg, "task.protocol", default="auto"))
     if choice == "auto":
         return NATIVE_PROTOCOLS.get(str(cfg.model.get("_target_", "")), "supervised")
     if choice not in PROTOCOLS:
-        raise ValueError(f"trainer.protocol must be auto or one of {PROTOCOLS}, got {choice!r}")
+        raise ValueError(f"task.protocol must be auto or one of {PROTOCOLS}, got {choice!r}")
     return choice
 
 
 def build_datamodule(cfg: DictConfig):
-    """The DataModule over the configured dataset (built first if it is not on disk yet)."""
-    from sensemap_bench.data.datamodule import SenseMapDataModule
+    """The DataModule of ``cfg.datamodule`` over the configured dataset (built first if it is not on
+    disk yet); its memory is pinned for a GPU."""
+    from sensemap_bench.data.datamodule import datamodule_node
 
-    root = dataset_root(cfg)
-    loader = cfg.dataset.get("loader") or {}
-    return SenseMapDataModule(
-        root,
-        batch_size=int(cfg.trainer.batch_size),
-        num_workers=int(cfg.trainer.num_workers),
-        resize=loader.get("resize"),
-        seed=int(cfg.seed),
-        val_fraction=float(loader.get("val_fraction", 0.1)),
-        gt_threshold=float(loader.get("gt_threshold", 0.5)),
-        pin_memory=cfg.trainer.accelerator != "cpu",
-        drop_last=bool(cfg.trainer.get("drop_last", True)),
-        validate=bool(loader.get("verify", False)),
-        cache=bool(cfg.trainer.get("cache_decoded", False)),
-    )
+    return instantiate(datamodule_node(cfg), root=str(dataset_root(cfg)), pin_memory=cfg.trainer.accelerator != "cpu")
 
 
 def dataset_root(cfg: DictConfig) -> Path:
     from sensemap_bench.data import ensure_dataset
 
-    return Path(ensure_dataset(cfg, progress=bool(cfg.trainer.get("progress_bar", False)), require_splits=True))
+    progress = bool(OmegaConf.select(cfg, "trainer.enable_progress_bar", default=False))
+    return Path(ensure_dataset(cfg, progress=progress, require_splits=True))
 
 
 def val_metrics(cfg: DictConfig):
-    from sensemap_bench.metrics import MapMetrics
-
-    return MapMetrics(
-        pretrained_flag(cfg), int(cfg.seed), lpips=bool(cfg.trainer.val_lpips), fid=bool(cfg.trainer.val_fid)
-    )
+    """The validation metrics of every epoch (``evaluation.val``)."""
+    return instantiate(cfg.evaluation.val)
 
 
 def needed_backbones(cfg: DictConfig, protocol: str) -> list[str]:
@@ -102,12 +92,13 @@ def needed_backbones(cfg: DictConfig, protocol: str) -> list[str]:
     if not pretrained_flag(cfg):
         return []
     names = []
-    net = cfg.trainer.lama.perceptual_network if protocol == "lama" else cfg.loss
+    net = cfg.lama.perceptual_network if protocol == "lama" else cfg.loss
     if str(net.get("_target_", "")).endswith(("MixLoss", "PerceptualLoss")):
         names.append(str(net.get("network", bb.VGG16)))
-    if cfg.trainer.test.lpips or cfg.trainer.val_lpips:
+    ev = cfg.evaluation
+    if ev.test.lpips or ev.val.lpips:
         names.append(bb.ALEXNET)
-    if cfg.trainer.test.fid or cfg.trainer.val_fid:
+    if ev.test.fid or ev.val.fid:
         names.append(bb.FID_INCEPTION)
     return [n for n in dict.fromkeys(names) if n in bb.WEIGHT_FILES]
 
@@ -129,7 +120,7 @@ def build_module(
     epochs = int(cfg.trainer.max_epochs)
     tags = {"protocol": protocol, "weights": weights_tag(pretrained_flag(cfg))}
     if protocol == "lama":
-        lama = cfg.trainer.lama
+        lama = cfg.lama
         perceptual = instantiate(lama.perceptual_network)
         module = LamaModule(
             model,
@@ -138,22 +129,32 @@ def build_module(
             LamaWeights.from_cfg(lama),
             epochs,
             val_metrics(cfg),
-            fused=bool(cfg.trainer.optimizer.get("fused", False)),
+            fused=bool(cfg.optimizer.get("fused", False)),
         )
         net = str(getattr(perceptual, "network", type(perceptual).__name__))
         tags["lama.perceptual"] = f"{net} (substitutes LaMa's {LAMA_PERCEPTUAL_ORIGINAL})"
         tags["loss"] = "lama"
     else:
         criterion = instantiate(cfg.loss)
-        module = MapPredictionModule(
-            model, criterion, OptimSettings.from_cfg(cfg.trainer.optimizer), epochs, val_metrics(cfg)
-        )
+        optimizer = instantiate(cfg.optimizer)
+        optim_settings(optimizer)  # a bad value fails here, not at the first step
+        module = MapPredictionModule(model, criterion, optimizer, epochs, val_metrics(cfg))
     loss = tags.get("loss") or loss
     module.describe_model(cfg.model, input_px or input_px_of(cfg), **({"loss": str(loss)} if loss else {}))
     return module, tags
 
 
+def build_callbacks(cfg: DictConfig, run: TrackedRun, ckpt_dir: Path) -> list[L.Callback]:
+    """The checkpoint and MLflow callbacks of ``cfg.callbacks`` for this run and checkpoint folder."""
+    c = cfg.callbacks
+    return [instantiate(c.checkpoint, _partial_=True)(directory=ckpt_dir),
+            instantiate(c.tracking, _partial_=True)(run=run, checkpoint_dir=ckpt_dir)]
+
+
 def build_trainer(cfg: DictConfig, run: TrackedRun, ckpt_dir: Path, protocol: str) -> L.Trainer:
+    """The Lightning Trainer of ``cfg.trainer``, with what a run decides: the resolved precision, the
+    callbacks, atomic checkpoint writes, and no gradient clipping or accumulation for LaMa's manual
+    optimisation."""
     t = cfg.trainer
     manual = protocol == "lama"
     accumulate = int(t.accumulate_grad_batches)
@@ -162,31 +163,15 @@ def build_trainer(cfg: DictConfig, run: TrackedRun, ckpt_dir: Path, protocol: st
             "LaMa's manual optimisation steps every batch: accumulate_grad_batches=%d ignored", accumulate
         )
         accumulate = 1
-    callbacks = [
-        ck.RunCheckpoint(ckpt_dir, monitor=str(t.checkpoint.monitor), mode=str(t.checkpoint.mode)),
-        MlflowTracking(
-            run, grid_every=int(t.grid_every), grid_samples=int(t.grid_samples), checkpoint_dir=ckpt_dir
-        ),
-    ]
-    return L.Trainer(
-        accelerator=str(t.accelerator),
-        devices=t.devices,
-        num_nodes=int(t.get("num_nodes", 1)),
-        strategy=t.get("strategy", "auto"),
-        sync_batchnorm=bool(t.get("sync_batchnorm", False)),
+    trainer = instantiate(t, _partial_=True, _convert_="all")
+    return trainer(
         precision=speed.resolve_precision(t.precision, str(t.accelerator)),
-        max_epochs=int(t.max_epochs),
         accumulate_grad_batches=accumulate,
         gradient_clip_val=None if manual else t.gradient_clip_val,
-        deterministic=bool(t.deterministic),
         logger=False,
-        callbacks=callbacks,
+        callbacks=build_callbacks(cfg, run, ckpt_dir),
         plugins=[ck.AtomicCheckpointIO()],
         default_root_dir=str(ckpt_dir),
-        limit_train_batches=t.limit_train_batches,
-        limit_val_batches=t.limit_val_batches,
-        log_every_n_steps=int(t.log_every_n_steps),
-        enable_progress_bar=bool(t.progress_bar),
         enable_model_summary=False,
         num_sanity_val_steps=0,
     )
@@ -203,11 +188,11 @@ def check_split_sizes(datamodule, cfg: DictConfig) -> None:
     """A clear error instead of a fit that silently runs zero steps."""
     datamodule.setup("fit")
     n_train, n_val, n_test = (len(s) for s in (datamodule.train_set, datamodule.val_set, datamodule.test_set))
-    batch = int(cfg.trainer.batch_size)
+    batch = int(datamodule.batch_size)
     if n_train < batch and datamodule.drop_last:
         raise ValueError(
-            f"dataset {datamodule.root}: {n_train} training samples, fewer than trainer.batch_size={batch} "
-            "(trainer.drop_last=true would train on nothing)"
+            f"dataset {datamodule.root}: {n_train} training samples, fewer than datamodule.batch_size={batch} "
+            "(datamodule.drop_last=true would train on nothing)"
         )
     if n_train == 0 or n_val == 0 or n_test < 2:
         raise ValueError(
@@ -217,17 +202,9 @@ def check_split_sizes(datamodule, cfg: DictConfig) -> None:
 
 
 def eval_settings(cfg: DictConfig) -> EvalSettings:
-    test = cfg.trainer.test
+    """The test evaluation of ``evaluation.test``, on the trainer's device."""
     device = "cuda" if str(cfg.trainer.accelerator) in ("gpu", "cuda") else "cpu"
-    return EvalSettings(
-        pretrained=pretrained_flag(cfg),
-        seed=int(cfg.seed),
-        lpips=bool(test.lpips),
-        fid=bool(test.fid),
-        latency_reps=int(test.latency_reps),
-        max_batches=test.max_batches,
-        device=device,
-    )
+    return instantiate(cfg.evaluation.test, device=device)
 
 
 def checkpoint_folder(cfg: DictConfig, run: TrackedRun) -> Path:
@@ -241,7 +218,7 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, Any]:
     from sensemap_bench.metrics.backbones import require_weights
 
     L.seed_everything(int(cfg.seed), workers=True, verbose=False)
-    threads = speed.apply_threads(cfg.trainer.get("threads"))
+    threads = speed.apply_threads(cfg.task.get("threads"))
     protocol = protocol_of(cfg)
     require_weights(needed_backbones(cfg, protocol))
     ckpt_dir = checkpoint_folder(cfg, tracked)
@@ -259,7 +236,7 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, Any]:
     module, tags = build_module(cfg, protocol, input_px=input_px, loss=tracked.tags.get("loss"))
     tags.update(dataset_tags(cfg), checkpoint_dir=str(ckpt_dir), input_px=str(input_px))
     precision = speed.resolve_precision(cfg.trainer.precision, str(cfg.trainer.accelerator))
-    channels_last = speed.resolve_channels_last(cfg.trainer.get("channels_last", False), precision)
+    channels_last = speed.resolve_channels_last(cfg.task.get("channels_last", False), precision)
     if channels_last:
         module.to(memory_format=torch.channels_last)
     tags.update({"train.threads": str(threads), "train.precision": precision,
@@ -272,7 +249,7 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, Any]:
 
     trainer = build_trainer(cfg, tracked, ckpt_dir, protocol)
     trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume.path) if resume else None)
-    tracked.log_metrics({SAMPLES_SEEN: float(samples_seen(trainer, int(cfg.trainer.batch_size)))})
+    tracked.log_metrics({SAMPLES_SEEN: float(samples_seen(trainer, datamodule.batch_size))})
 
     best = ckpt_dir / ck.BEST
     if not best.is_file():

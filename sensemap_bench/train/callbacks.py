@@ -81,7 +81,7 @@ class MlflowTracking(L.Callback):
         upscale_to: int = 128,
     ) -> None:
         if grid_every < 1:
-            raise ValueError(f"trainer.grid_every must be >= 1, got {grid_every}")
+            raise ValueError(f"callbacks.tracking.grid_every must be >= 1, got {grid_every}")
         self.run = run
         self.grid_every = int(grid_every)
         self.grid_samples = int(grid_samples)

@@ -219,7 +219,7 @@ class RunCheckpoint(Checkpoint):
 
     def __init__(self, directory: Path, monitor: str = "val/loss", mode: str = "min") -> None:
         if mode not in ("min", "max"):
-            raise ValueError(f"trainer.checkpoint.mode must be 'min' or 'max', got {mode!r}")
+            raise ValueError(f"callbacks.checkpoint.mode must be 'min' or 'max', got {mode!r}")
         self.directory = Path(directory)
         self.monitor = monitor
         self.mode = mode

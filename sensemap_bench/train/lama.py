@@ -99,8 +99,8 @@ class LamaModule(MapPredictionModule):
         val_metrics=None,
         fused: bool = False,
     ) -> None:
-        optim = OptimSettings(lr=weights.lr_g, lr_late=weights.lr_g * 0.1, fused=fused)
-        super().__init__(model, None, optim, max_epochs, val_metrics)
+        super().__init__(model, None, None, max_epochs, val_metrics)
+        self.fused = bool(fused)
         self.discriminator = discriminator
         self.perceptual = perceptual
         self.w = weights
@@ -178,7 +178,7 @@ class LamaModule(MapPredictionModule):
 
     def configure_optimizers(self):
         max_epochs = self.max_epochs
-        fused = self.optim.fused
+        fused = self.fused
         g = OptimSettings(lr=self.w.lr_g, lr_late=self.w.lr_g * 0.1, betas=(0.9, 0.999), fused=fused)
         d = OptimSettings(lr=self.w.lr_d, lr_late=self.w.lr_d * 0.1, betas=(0.9, 0.999), fused=fused)
         opt_g, sched_g = make_adam(self.model.parameters(), g, max_epochs)

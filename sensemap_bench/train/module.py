@@ -10,14 +10,13 @@ every key of the model itself must still be present.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import lightning as L
 import torch
 from torch import nn
 
-from sensemap_bench.train.schedule import OptimSettings, make_adam
 
 #: LightningModule attribute names whose entries are rebuilt, never checkpointed.
 FROZEN_PREFIXES = ("criterion.", "perceptual.")
@@ -56,23 +55,24 @@ class _Hidden:
 class MapPredictionModule(L.LightningModule):
     """Train a ``MapPredictor`` on logits with a criterion ``criterion(logits, target) -> scalar``.
 
-    ``val_metrics`` is an accumulator (``MapMetrics``: ``reset()``, ``update(prob, target, input)``,
-    ``compute() -> dict``) evaluated every validation epoch and logged as ``val/<name>``; it is a
-    plain object, never part of the module's state.
+    ``optimizer(parameters, max_epochs) -> (optimizer, epoch-wise scheduler)`` is the instantiated
+    ``conf/optimizer`` partial. ``val_metrics`` is an accumulator (``MapMetrics``: ``reset()``,
+    ``update(prob, target, input)``, ``compute() -> dict``) evaluated every validation epoch and logged
+    as ``val/<name>``; it is a plain object, never part of the module's state.
     """
 
     def __init__(
         self,
         model: nn.Module,
         criterion: nn.Module | None,
-        optim: OptimSettings,
+        optimizer: Callable[..., tuple[torch.optim.Optimizer, Any]] | None,
         max_epochs: int,
         val_metrics: Any | None = None,
     ) -> None:
         super().__init__()
         self.model = model
         self.criterion = criterion
-        self.optim = optim
+        self.optimizer_factory = optimizer
         self.max_epochs = int(max_epochs)
         self._val_metrics = _Hidden(val_metrics) if val_metrics is not None else None
         self.strict_loading = False  # frozen loss networks are absent from checkpoints (checked below)
@@ -101,7 +101,7 @@ class MapPredictionModule(L.LightningModule):
         return loss
 
     def configure_optimizers(self):
-        opt, sched = make_adam(self.model.parameters(), self.optim, self.max_epochs)
+        opt, sched = self.optimizer_factory(self.model.parameters(), self.max_epochs)
         return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "epoch"}}
 
     # -- evaluation -------------------------------------------------------------------------------

@@ -18,14 +18,14 @@ class OptimSettings:
     switch_fraction: float = 0.5
     betas: tuple[float, float] = (0.9, 0.999)
     weight_decay: float = 0.0
-    fused: bool = False  # one fused Adam kernel (trainer.optimizer.fused; same update up to rounding)
+    fused: bool = False  # one fused Adam kernel (optimizer.fused; same update up to rounding)
 
     def __post_init__(self) -> None:
         if self.lr <= 0 or self.lr_late <= 0:
-            raise ValueError(f"trainer.optimizer: lr and lr_late must be > 0, got {self.lr}, {self.lr_late}")
+            raise ValueError(f"optimizer: lr and lr_late must be > 0, got {self.lr}, {self.lr_late}")
         if not 0.0 <= self.switch_fraction <= 1.0:
             raise ValueError(
-                f"trainer.optimizer.switch_fraction must lie in [0, 1], got {self.switch_fraction}"
+                f"optimizer.switch_fraction must lie in [0, 1], got {self.switch_fraction}"
             )
 
     @classmethod
@@ -54,3 +54,14 @@ def make_adam(params, settings: OptimSettings, max_epochs: int):
     boundary = switch_epoch(max_epochs, settings.switch_fraction)
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda epoch: 1.0 if epoch < boundary else ratio)
     return opt, sched
+
+
+def adam_schedule(params, max_epochs: int, **settings):
+    """``make_adam`` with ``OptimSettings(**settings)``: the target of ``conf/optimizer/adam.yaml``, a
+    ``_partial_`` node the module calls with its parameters and its number of epochs."""
+    return make_adam(params, OptimSettings.from_cfg(settings), max_epochs)
+
+
+def optim_settings(optimizer) -> OptimSettings:
+    """The settings an instantiated ``optimizer`` partial carries (checked now, before any epoch)."""
+    return OptimSettings.from_cfg(getattr(optimizer, "keywords", {}))

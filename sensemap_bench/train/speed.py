@@ -1,5 +1,5 @@
-"""The trainer's speed switches (``trainer.threads``, ``trainer.precision: auto``,
-``trainer.channels_last``, ``trainer.optimizer.fused``, ``trainer.cache_decoded``), resolved per machine.
+"""The trainer's speed switches (``task.threads``, ``trainer.precision: auto``,
+``task.channels_last``, ``optimizer.fused``, ``datamodule.cache``), resolved per machine.
 
 Why each exists (measured with ``benchmarks/training.py`` and ``torch.profiler``; see the issue-14
 section of ``train/README.md``):
@@ -39,19 +39,19 @@ def free_cores(load: float | None = None, cores: int | None = None) -> int:
 
 
 def resolve_threads(value) -> int | None:
-    """``trainer.threads``: ``auto`` → :func:`free_cores`; an int → that; null → torch's default."""
+    """``task.threads``: ``auto`` → :func:`free_cores`; an int → that; null → torch's default."""
     if value is None:
         return None
     if str(value) == AUTO:
         return free_cores()
     n = int(value)
     if n < 1:
-        raise ValueError(f"trainer.threads must be auto, null or >= 1, got {value!r}")
+        raise ValueError(f"task.threads must be auto, null or >= 1, got {value!r}")
     return n
 
 
 def apply_threads(value) -> int:
-    """Set torch's intra-op threads from ``trainer.threads``; returns the count in use."""
+    """Set torch's intra-op threads from ``task.threads``; returns the count in use."""
     n = resolve_threads(value)
     if n is not None:
         torch.set_num_threads(n)
@@ -70,7 +70,7 @@ def resolve_precision(value: str, accelerator: str = "cpu") -> str:
 
 
 def resolve_channels_last(value, precision: str) -> bool:
-    """``trainer.channels_last``: ``auto`` → with bf16 only; true/false as given."""
+    """``task.channels_last``: ``auto`` → with bf16 only; true/false as given."""
     if str(value) == AUTO:
         return precision.startswith("bf16")
     return bool(value)

@@ -110,7 +110,7 @@ def test_resume_after_crash(built, tmp_path, monkeypatch):
 
 def test_identity_ignores_workers_and_loader_and_is_portable(tmp_path):
     base = identity.dataset_id(tiny_cfg(tmp_path))
-    assert identity.dataset_id(tiny_cfg(tmp_path, "dataset.workers=1", "dataset.loader.resize=16")) == base
+    assert identity.dataset_id(tiny_cfg(tmp_path, "dataset.workers=1", "datamodule.resize=16")) == base
     assert identity.dataset_id(tiny_cfg(tmp_path / "elsewhere")) == base
     assert identity.dataset_id(tiny_cfg(tmp_path, "dataset.crop_size=48")) != base
     assert identity.dataset_id(tiny_cfg(tmp_path, "world.meters_per_pixel=0.1")) != base
@@ -208,7 +208,7 @@ def test_runs_are_tagged_with_the_dataset_they_resolve_to(tmp_path, tiny_dataset
 
 def test_input_side_is_the_loaders_resize_else_the_crop(tmp_path, tiny_dataset):
     assert identity.input_px_of(tiny_cfg(tmp_path)) == 32
-    assert identity.input_px_of(tiny_cfg(tmp_path, "dataset.loader.resize=16")) == 16
+    assert identity.input_px_of(tiny_cfg(tmp_path, "datamodule.resize=16")) == 16
     assert identity.input_px_of(tiny_cfg(tmp_path, "dataset.crop_size=null", "world.crop_half_px=40")) == 80
     assert identity.input_px_of(tiny_cfg(tmp_path, "dataset=sensemap_png", f"dataset.root={tiny_dataset}",
                                          base=NO_SOURCE)) == 32

@@ -107,7 +107,7 @@ def fitted(tmp_path_factory):
         with initialize_config_dir(str(conf_dir()), version_base="1.3"):
             cfg = compose("config", ["model=sensemapnet", "loss=mse", *SMALL_MODELS["sensemapnet"],
                                      f"++dataset.root={data}", "pretrained=false", "trainer.max_epochs=1",
-                                     "trainer.batch_size=4", "trainer.grid_samples=0", "explorer=sensemap"])
+                                     "datamodule.batch_size=4", "callbacks.tracking.grid_samples=0", "explorer=sensemap"])
     finally:
         os.environ.pop("SENSEMAP_ROOT") if old is None else os.environ.__setitem__("SENSEMAP_ROOT", old)
     datamodule = build_datamodule(cfg)

@@ -65,5 +65,5 @@ def unet_train_args(conf, root, dataset, epochs: int) -> list[str]:
     """A small UNet fit through the app (no FID/LPIPS, no grids): what the interrupt and lock tests run."""
     from train_helpers import base_overrides
 
-    return ["-cp", str(conf), "model=unet", *base_overrides(root, dataset, epochs), "trainer.batch_size=2",
-            "trainer.test.fid=false", "trainer.test.lpips=false", "trainer.grid_every=100"]
+    return ["-cp", str(conf), "model=unet", *base_overrides(root, dataset, epochs), "datamodule.batch_size=2",
+            "evaluation.test.fid=false", "evaluation.test.lpips=false", "callbacks.tracking.grid_every=100"]

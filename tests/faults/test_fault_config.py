@@ -16,7 +16,7 @@ from sensemap_bench.tracking.testing import run_app
 #: (overrides, the line's start: key=value, what it must say it expected)
 CASES = [
     (["trainer.max_epochs=abc"], "trainer.max_epochs='abc'", "expected an integer >= 1"),
-    (["trainer.batch_size=0"], "trainer.batch_size=0", "expected an integer >= 1"),
+    (["datamodule.batch_size=0"], "datamodule.batch_size=0", "expected an integer >= 1"),
     (["world.meters_per_pixel=0"], "world.meters_per_pixel=0", "expected a number > 0"),
     (["dataset.samples=0"], "dataset.samples=0", "expected an integer >= 1"),
     (["world.lidar.range_px=-5"], "world.lidar.range_px=-5", "expected a number > 0"),
@@ -61,7 +61,7 @@ def test_a_derived_key_is_named_after_the_typed_one():
 
 
 def test_rules_of_other_tasks_do_not_apply():
-    assert faults(composed(["task=report", "trainer.batch_size=0"])) == []
+    assert faults(composed(["task=report", "datamodule.batch_size=0"])) == []
 
 
 @pytest.mark.slow

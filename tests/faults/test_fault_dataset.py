@@ -103,7 +103,7 @@ def test_manifest_row_deleted_through_the_app(store, tmp_path, task):
         f"task={task}",
         f"++dataset.root={root}",
         "++pretrained=false",
-        "task.progress=false" if task == "stats" else "trainer.batch_size=2",
+        "task.progress=false" if task == "stats" else "datamodule.batch_size=2",
         "dataset.workers=1",
     ]
     out = run_app(args, {**store.env, "OMP_NUM_THREADS": "1"}, store.root, timeout=APP_TIMEOUT)

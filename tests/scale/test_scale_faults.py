@@ -81,10 +81,10 @@ def train_args(root: Path, dataset: Path, conf: Path, epochs: int) -> list[str]:
         "model=unet",
         "loss=mse",
         *base_overrides(root, dataset, epochs, "faults"),
-        "trainer.batch_size=2",
-        "trainer.test.fid=false",
-        "trainer.test.lpips=false",
-        "trainer.grid_every=100",
+        "datamodule.batch_size=2",
+        "evaluation.test.fid=false",
+        "evaluation.test.lpips=false",
+        "callbacks.tracking.grid_every=100",
     ]
 
 

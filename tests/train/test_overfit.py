@@ -16,9 +16,9 @@ from sensemap_bench.tasks.train import build_module
 #: (model, loss, extra overrides, epochs, metric that must fall, required final/initial ratio)
 #: 10 steps per epoch (4 maps repeated 10 times, batch 4). LaMa keeps its own learning rates.
 CASES = [
-    ("unet", "mse", ["trainer.optimizer.lr=1e-2"], 5, "train/loss", 0.3),
-    ("sensemapnet", "mse", ["trainer.optimizer.lr=1e-2"], 5, "train/loss", 0.3),
-    ("sensemapnet_large", "mse", ["trainer.optimizer.lr=1e-2"], 5, "train/loss", 0.3),
+    ("unet", "mse", ["optimizer.lr=1e-2"], 5, "train/loss", 0.3),
+    ("sensemapnet", "mse", ["optimizer.lr=1e-2"], 5, "train/loss", 0.3),
+    ("sensemapnet_large", "mse", ["optimizer.lr=1e-2"], 5, "train/loss", 0.3),
     ("lama_fourier", "mse", LAMA_SMALL, 5, "train/recon", 0.3),
 ]
 
@@ -55,7 +55,7 @@ def test_tiny_set_overfit(
         f"model={model}",
         f"loss={loss}",
         "++pretrained=false",
-        "trainer.optimizer.switch_fraction=1.0",
+        "optimizer.switch_fraction=1.0",
     ]
     with initialize_config_dir(str(conf_dir()), version_base="1.3"):
         cfg = compose("config", overrides + SMALL_MODELS[model] + extra)

@@ -72,7 +72,7 @@ def test_switches_resolve(monkeypatch):
     import sensemap_bench.hardware as hw
 
     assert speed.resolve_threads(None) is None and speed.resolve_threads(3) == 3
-    with pytest.raises(ValueError, match="trainer.threads"):
+    with pytest.raises(ValueError, match="task.threads"):
         speed.resolve_threads(0)
     monkeypatch.setattr(hw, "fast_bf16", lambda: True)
     assert speed.resolve_precision("auto") == "bf16-mixed"
@@ -85,7 +85,7 @@ def test_switches_resolve(monkeypatch):
 
 def test_config_switches_reach_the_optimiser():
     fused = build_module(cfg("loss=mse"))[0].configure_optimizers()["optimizer"]
-    plain = build_module(cfg("loss=mse", "trainer.optimizer.fused=false"))[0].configure_optimizers()["optimizer"]
+    plain = build_module(cfg("loss=mse", "optimizer.fused=false"))[0].configure_optimizers()["optimizer"]
     assert fused.defaults["fused"] is True and not plain.defaults.get("fused")
 
 
@@ -93,13 +93,13 @@ def test_config_switches_reach_the_optimiser():
 def test_tuned_and_plain_reach_the_same_losses(loss):
     """Same seed, same batches: fused Adam on one thread vs foreach Adam on torch's default threads."""
     tuned = train_losses(cfg(f"loss={loss}"), threads=1)
-    plain = train_losses(cfg(f"loss={loss}", "trainer.optimizer.fused=false"), threads=None)
+    plain = train_losses(cfg(f"loss={loss}", "optimizer.fused=false"), threads=None)
     assert tuned[-1] < tuned[0]  # it trains
     assert tuned == pytest.approx(plain, rel=TUNED_RTOL)
 
 
 def test_bf16_autocast_matches_fp32_within_tolerance():
-    c = cfg("loss=mse", "trainer.optimizer.fused=false")
+    c = cfg("loss=mse", "optimizer.fused=false")
     fp32 = train_losses(c)
     bf16 = train_losses(c, bf16=True)
     assert bf16 == pytest.approx(fp32, rel=BF16_RTOL)

@@ -25,13 +25,13 @@ def test_lama_fourier_trains_with_lamas_protocol_by_default(cfg_of):
     assert protocol_of(cfg_of("model=lama_fourier")) == "lama"
     assert protocol_of(cfg_of("model=lama_fourier", "loss=mix")) == "lama"
     assert protocol_of(cfg_of("model=unet", "loss=mix")) == "supervised"
-    assert protocol_of(cfg_of("model=lama_fourier", "trainer.protocol=supervised")) == "supervised"
-    with pytest.raises(ValueError, match="trainer.protocol"):
-        protocol_of(cfg_of("trainer.protocol=gan"))
+    assert protocol_of(cfg_of("model=lama_fourier", "task.protocol=supervised")) == "supervised"
+    with pytest.raises(ValueError, match="task.protocol"):
+        protocol_of(cfg_of("task.protocol=gan"))
 
 
 def test_lama_defaults_are_big_lamas(cfg_of):
-    lama = cfg_of("model=lama_fourier").trainer.lama
+    lama = cfg_of("model=lama_fourier").lama
     assert (lama.l1_known, lama.adversarial, lama.r1, lama.feature_matching, lama.perceptual) == (
         10,
         10,
@@ -44,17 +44,18 @@ def test_lama_defaults_are_big_lamas(cfg_of):
 
 
 def test_gpu_preset_is_the_papers_schedule(cfg_of):
-    t = cfg_of("trainer=gpu").trainer
+    cfg = cfg_of("trainer=gpu")
+    t, opt = cfg.trainer, cfg.optimizer
     assert (t.max_epochs, t.precision, t.accelerator) == (300, "bf16-mixed", "gpu")
-    assert (t.optimizer.lr, t.optimizer.lr_late, t.optimizer.switch_fraction) == (1e-3, 1e-4, 0.5)
-    assert t.lama.adversarial == 10, "the gpu preset inherits the cpu one"
+    assert (opt.lr, opt.lr_late, opt.switch_fraction) == (1e-3, 1e-4, 0.5)
+    assert t.gradient_clip_val is None, "the gpu preset inherits the cpu one"
 
 
 def test_needed_backbones_follow_loss_metrics_and_pretrained(cfg_of):
     assert needed_backbones(cfg_of("loss=mix", "pretrained=true"), "supervised") == [
         "vgg16", "alexnet", "fid_inception"
     ]  # fmt: skip
-    assert needed_backbones(cfg_of("loss=mse", "pretrained=true", "trainer.test.fid=false"), "supervised") == [
+    assert needed_backbones(cfg_of("loss=mse", "pretrained=true", "evaluation.test.fid=false"), "supervised") == [
         "alexnet"
     ]  # fmt: skip
     assert needed_backbones(cfg_of("loss=mix", "pretrained=false"), "supervised") == []

@@ -152,7 +152,7 @@ def test_sigkilled_training_resumes_into_the_same_run_and_evaluates(root, conf, 
     epochs, exp = 6, "resume"
     args = [
         "-cp", str(conf), "model=unet", "loss=mse", *base_overrides(root, dataset, epochs, exp),
-        "trainer.batch_size=2", "trainer.test.fid=false", "trainer.grid_every=4",
+        "datamodule.batch_size=2", "evaluation.test.fid=false", "callbacks.tracking.grid_every=4",
     ]  # fmt: skip
     proc = subprocess.Popen(
         [sys.executable, "-m", "sensemap_bench", *args], cwd=REPO, env=app_env(root),
@@ -199,8 +199,8 @@ def test_sigkilled_training_resumes_into_the_same_run_and_evaluates(root, conf, 
 
     # task=evaluate on the finished run: a new run linked to it, same metrics definition.
     proc = run_app(root, ["-cp", str(conf), "task=evaluate", f"run_id={run_id}", f"tracking.uri={uri_of(root)}",
-                          f"tracking.experiment={exp}", "++pretrained=false", "trainer.test.fid=false",
-                          "trainer.test.latency_reps=2"])  # fmt: skip
+                          f"tracking.experiment={exp}", "++pretrained=false", "evaluation.test.fid=false",
+                          "evaluation.test.latency_reps=2"])  # fmt: skip
     check(proc)
     client, evals = runs_of(root, exp, task="evaluate")
     assert len(evals) == 1 and evals[0].info.status == "FINISHED"
@@ -236,7 +236,7 @@ def test_pretrained_run_loads_backbones_from_the_hub_cache_and_is_tagged_imagene
     torch.save(state, cache / backbones.WEIGHT_FILES[backbones.ALEXNET])
     dataset = make_tiny_dataset(tmp_path / "ds", n_train=8, n_test=2)
     overrides = [o for o in base_overrides(root, dataset, 1, "imagenet") if o != "++pretrained=false"]
-    proc = run_app(root, ["-cp", str(conf), "model=unet", "loss=mse", "pretrained=true", "trainer.test.fid=false",
+    proc = run_app(root, ["-cp", str(conf), "model=unet", "loss=mse", "pretrained=true", "evaluation.test.fid=false",
                           *overrides])  # fmt: skip
     check(proc)
     _, runs = runs_of(root, "imagenet")

@@ -37,7 +37,7 @@ SMALL_MODELS: dict[str, list[str]] = {
     ],
     "lama_fourier": ["model.ngf=8", "model.n_blocks=1", "model.max_features=64"],
 }
-LAMA_SMALL = ["trainer.lama.discriminator.ndf=8", "trainer.lama.discriminator.n_layers=2"]
+LAMA_SMALL = ["lama.discriminator.ndf=8", "lama.discriminator.n_layers=2"]
 
 
 def room_sample(size: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -101,9 +101,9 @@ def base_overrides(
         f"++dataset.root={dataset}",
         "++pretrained=false",
         f"trainer.max_epochs={epochs}",
-        "trainer.batch_size=4",
-        "trainer.test.latency_reps=2",
-        "trainer.grid_samples=2",
+        "datamodule.batch_size=4",
+        "evaluation.test.latency_reps=2",
+        "callbacks.tracking.grid_samples=2",
     ]
 
 

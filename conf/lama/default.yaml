@@ -1,4 +1,5 @@
-# LaMa's training protocol (big-lama config) for model=lama_fourier; see sensemap_bench/train/lama.py.
+# LaMa's training protocol (big-lama config) for model=lama_fourier (task.protocol: auto picks it):
+# LamaWeights, the discriminator and the perceptual network of sensemap_bench/train/lama.py.
 l1_known: 10.0
 l1_missing: 0.0
 perceptual: 30.0

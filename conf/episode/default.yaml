@@ -1,0 +1,14 @@
+# Episode limits and motion (sensemap_bench.explore.episode.EpisodeSettings; distances in metres):
+# the exploration task's episodes (task.episode) and the dataset builder's (dataset.episode) alike.
+step_m: 0.25
+# simulated seconds; more than 2x the paper's frontier mean (2,335.56 s, Table 6, source line 432), so
+# the baseline finishes by exploring; episodes that still hit a limit are counted (episodes_hit_limit)
+max_time_s: 5000.0
+max_steps: 20000
+linear_speed_mps: ${world.robot.linear_speed_mps}
+angular_speed_rps: ${world.robot.angular_speed_rps}
+inflation_margin_px: 1.0
+ban_radius_px: 3.0
+curve_dt_s: 10.0
+# stop once coverage reaches this (null: until no frontier is left or a limit is hit)
+coverage_target: null
