@@ -4,12 +4,12 @@ Frontier cells are free cells of the observation map next to unknown ones, group
 clusters; the waypoint is the reachable cell of a cluster nearest to its centroid, and the cluster
 chosen is the one with the shortest *path* to that cell (one Dijkstra from the robot gives all of
 them). All the machinery is shared with the SenseMap explorer in
-:class:`sensemap_bench.explore.base.FrontierExplorerBase`; this class only names the choices.
+:class:`sensemap_bench.explore.frontier_explorer.FrontierExplorerBase`; this class only names the choices.
 """
 
 from __future__ import annotations
 
-from sensemap_bench.explore.base import FrontierExplorerBase
+from sensemap_bench.explore.frontier_explorer import FrontierExplorerBase
 
 
 class FrontierExplorer(FrontierExplorerBase):

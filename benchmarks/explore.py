@@ -33,7 +33,6 @@ repeats and warm-up, recorded under ``settings``); ``*_ms`` is the best, ``*_med
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -45,22 +44,28 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from timing import in_fresh_process, interleaved, ratio, settings
+from explore_setup import (
+    MPP,
+    RADIUS_PX,
+    SensedOnly,
+    corner_cells,
+    fit_square,
+    lattice_office,
+    partial_observation,
+)
+from timing import in_fresh_process, interleaved, print_figures, ratio, settings, write_json
 
 from baselines.frontier import FrontierExplorer
 from sensemap_bench.explore.astar import astar, distance_field, inflate
 from sensemap_bench.explore.episode import EpisodeSettings, run_episode
 from sensemap_bench.explore.frontiers import find_clusters
-from sensemap_bench.explore.sensemap_explorer import GroundTruthPredictor, SenseMapExplorer
+from sensemap_bench.explore.sensemap_explorer import GroundTruthPredictor, SenseMapExplorer, eq7_terms
 from sensemap_bench.hardware import cpu_summary
 from sensemap_bench.world.lidar import Lidar
 from sensemap_bench.world.procedural import generate
-from sensemap_bench.world.raster import WorldMap, rasterize, start_region
-from sensemap_bench.world.types import Pose
+from sensemap_bench.world.raster import rasterize
 from tests.explore.reference import astar_ref, cluster_summary_ref, find_clusters_scipy, same_clusters
 
-MPP = 0.0625
-RADIUS_PX = 0.2 / MPP
 #: libtcod's integer edge costs: straight TCOD_K, diagonal round(TCOD_K·√2). Its paths are then optimal
 #: for a diagonal of √2 + 3e-7; the benchmark checks that their float64 length equals ours.
 #: the SenseMap explorer's Eq. 7 weights (conf/explorer/sensemap.yaml), for the frontier choice
@@ -73,46 +78,6 @@ NOT_COMPARABLE = {
     "pyastar2d": "diagonal moves cost the same as straight ones and may cut corners (its path: 970.36 px)",
     "tcod.path.AStar": "libtcod's legacy A* lets a diagonal move cut past an obstacle corner (783.14 px)",
 }
-
-
-def fit_square(kind: str, seed: int, index: int, side: int) -> WorldMap:
-    """A procedural plan rasterised so its long side fills ``side`` px, padded to side×side."""
-    plan = generate(kind, seed, index)
-    probe = rasterize(plan, MPP, RADIUS_PX)
-    mpp = MPP * max(probe.grid.shape) / (side - 4)
-    w = rasterize(plan, mpp, 0.2 / mpp, pad_px=2)
-    g = np.ones((side, side), np.uint8)
-    h, wd = min(side, w.grid.shape[0]), min(side, w.grid.shape[1])
-    g[:h, :wd] = w.grid[:h, :wd]
-    return WorldMap(g, mpp, plan.id, "procedural", start_region(g, 0.2 / mpp), 0.2 / mpp)
-
-
-def corner_cells(passable: np.ndarray) -> tuple[tuple[int, int], tuple[int, int]]:
-    """Passable cells nearest the top-left and the bottom-right corner, in the largest component."""
-    import cv2
-
-    _, lab, stats, _ = cv2.connectedComponentsWithStats(passable.astype(np.uint8), connectivity=8)
-    big = lab == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    rr, cc = np.nonzero(big)
-    H, W = passable.shape
-    a = int(np.argmin(rr + cc))
-    b = int(np.argmin((H - 1 - rr) + (W - 1 - cc)))
-    return (int(rr[a]), int(cc[a])), (int(rr[b]), int(cc[b]))
-
-
-def lattice_office(n: int = 640) -> np.ndarray:
-    g = np.zeros((n, n), np.uint8)
-    g[0, :] = g[-1, :] = g[:, 0] = g[:, -1] = 1
-    for k in range(40, n, 80):
-        g[k, :] = 1
-        g[:, k] = 1
-    for k in range(40, n, 80):
-        for j in range(0, n - 40, 80):
-            g[k, j + 50 : j + 62] = 0
-            g[j + 50 : j + 62, k] = 0
-            g[k, j + 10 : j + 22] = 0
-            g[j + 10 : j + 22, k] = 0
-    return g
 
 
 def tcod_astar(passable: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
@@ -205,19 +170,6 @@ def bench_astar(res: dict, repeats: int, warmup: int) -> None:
     res["settings"]["dijkstra_640"] = settings(t)
 
 
-def partial_observation(world: WorldMap, steps: int) -> tuple[np.ndarray, Pose]:
-    """The observation map after ``steps`` steps of frontier exploration, and the last pose."""
-    seen = {}
-
-    def hook(state):
-        if state.step == steps:
-            seen["obs"], seen["pose"] = state.obs_map.copy(), state.pose
-
-    run_episode(world, FrontierExplorer(), Lidar(beams=720, range_px=160), world.sample_start(np.random.default_rng(0)),
-                EpisodeSettings(max_steps=steps), on_step=hook)
-    return seen["obs"], seen["pose"]
-
-
 def frontier_inputs():
     """A 1000×1000 hospital explored part-way: (prob, free, unknown, dist). ``prob`` is the
     observation map with its unknown cells given seeded probabilities in (0.1, 0.5), as a fused
@@ -233,7 +185,8 @@ def frontier_inputs():
 def choose(prob, free, unknown, dist) -> tuple:
     """Ours: the clusters and the Eq. 7 choice of the SenseMap explorer (conf/explorer/sensemap.yaml)."""
     cl = find_clusters(prob, free, unknown, dist, min_size=1)
-    return cl, cl.target[int(np.argmin(cl.cost(W_PROB, W_DIS, MPP)))]
+    a, b = eq7_terms(cl.uncertainty, W_PROB, W_DIS, MPP)
+    return cl, cl.target[int(np.argmin(a + b * cl.dist))]
 
 
 def bench_frontier(res: dict, repeats: int, warmup: int, python_ref: bool) -> None:
@@ -282,27 +235,13 @@ def bench_step(res: dict, max_steps: int) -> None:
     r = run_episode(world, ex, Lidar(beams=720, range_px=320), start, EpisodeSettings(max_steps=max_steps),
                     keep_maps=False)
     res["step_ms_640_frontier"] = 1e3 * r.wall_s / max(r.steps, 1)
-    ex = SenseMapExplorer(_Slow(GroundTruthPredictor(world.grid)), crop_px=640)
+    ex = SenseMapExplorer(SensedOnly(GroundTruthPredictor(world.grid)), crop_px=640)
     r = run_episode(world, ex, Lidar(beams=720, range_px=320), start, EpisodeSettings(max_steps=max_steps),
                     keep_maps=False)
     res["step_ms_640"] = 1e3 * (r.wall_s - r.timings["prediction_s"]) / max(r.steps, 1)
     res["step_ms_640_steps"] = r.steps
     for k in ("scan_s", "fusion_s", "planning_s"):
         res[f"step_ms_640_{k[:-2]}"] = 1e3 * r.timings[k] / max(r.steps, 1)
-
-
-class _Slow:
-    """The oracle, but predicting only the crop's sensed part as free (so the episode lasts)."""
-
-    def __init__(self, inner):
-        self.inner = inner
-
-    def set_origin(self, r0, c0):
-        self.inner.set_origin(r0, c0)
-
-    def __call__(self, onehot):
-        p = self.inner(onehot)
-        return np.where(onehot[1] > 0, 0.5, p).astype(np.float32)
 
 
 def demo_predictor():
@@ -406,11 +345,8 @@ def main(argv: list[str] | None = None) -> dict:
     bench_episodes(res, n=1 if q else 4, max_steps=150 if q else 20000)
     bench_memory(res, max_steps=100 if q else None)
     res["loadavg_1m_end"] = round(os.getloadavg()[0], 2)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
-    width = max(len(k) for k in res)
-    for k, v in res.items():
-        print(f"{k:<{width}}  {v:.3f}" if isinstance(v, float) else f"{k:<{width}}  {v}")
+    write_json(args.out, res)
+    print_figures(res)
     return res
 
 

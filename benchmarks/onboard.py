@@ -39,8 +39,6 @@ Records ``hardware.cpu_summary()``, ``timing.settings`` and the load average at 
 
 from __future__ import annotations
 
-import contextlib
-
 import argparse
 import json
 import logging
@@ -57,7 +55,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from timing import interleaved, peak_rss_mb, settings
+from timing import interleaved, peak_rss_mb, reset_peak_rss, settings, vm_hwm_mb, write_json
 
 from sensemap_bench.hardware import cpu_summary, fast_bf16
 from sensemap_bench.models import build_model
@@ -68,22 +66,6 @@ BIG_PX = 640  # the paper's 2L crop
 SSIM_TOL = 0.01  # issue 20: a faster form counts only with SSIM within 0.01 of torch fp32
 PAPER_EPISODES = 10 * 50  # paper Table 6: 10 test maps × 50 starts (conf/task/explore.yaml)
 log = logging.getLogger("onboard")
-
-
-# --------------------------------------------------------------------------- machine helpers
-
-
-def reset_peak_rss() -> None:
-    """Linux: writing 5 to clear_refs resets VmHWM (the peak RSS) to the current RSS."""
-    with contextlib.suppress(OSError):  # not Linux: the peak stays the process's whole-life peak
-        Path("/proc/self/clear_refs").write_text("5")
-
-
-def vm_hwm_mb() -> float:
-    for line in Path("/proc/self/status").read_text().splitlines():
-        if line.startswith("VmHWM:"):
-            return int(line.split()[1]) / 1024.0
-    return peak_rss_mb()
 
 
 # --------------------------------------------------------------------------- weights and data
@@ -232,7 +214,7 @@ def bench_size(res: dict, name: str, model, size: int, calib, xq, yq, threads: i
 
 def step_ms_640(steps: int, side: int = BIG_PX) -> float:
     """Non-model time of one SenseMap-explorer step on a 640² map (scan, fusion, planning), ms."""
-    from explore import _Slow, fit_square
+    from explore_setup import SensedOnly, fit_square
 
     from sensemap_bench.explore.episode import EpisodeSettings, run_episode
     from sensemap_bench.explore.sensemap_explorer import GroundTruthPredictor, SenseMapExplorer
@@ -242,7 +224,7 @@ def step_ms_640(steps: int, side: int = BIG_PX) -> float:
     start = world.sample_start(np.random.default_rng(2))
     run_episode(world, SenseMapExplorer(GroundTruthPredictor(world.grid), crop_px=side), Lidar(beams=720, range_px=180),
                 start, EpisodeSettings(max_steps=3), keep_maps=False)  # warm-up (numba)
-    ex = SenseMapExplorer(_Slow(GroundTruthPredictor(world.grid)), crop_px=side)
+    ex = SenseMapExplorer(SensedOnly(GroundTruthPredictor(world.grid)), crop_px=side)
     r = run_episode(world, ex, Lidar(beams=720, range_px=180), start, EpisodeSettings(max_steps=steps), keep_maps=False)
     return 1e3 * (r.wall_s - r.timings["prediction_s"]) / max(r.steps, 1)
 
@@ -312,18 +294,10 @@ def predict_every_study(model, res: dict, settings_: DeploySettings, calib: np.n
             "wall_s_per_episode": round(float(np.mean([r.wall_s for r in rows])), 2),
         }
         print(f"  predict_every {key}: {table[key]}", flush=True)
-        save(res, out)
+        write_json(out, res)
 
 
 # --------------------------------------------------------------------------- main
-
-
-def save(res: dict, out: Path) -> None:
-    """Atomic write after every section: a run cut short keeps what it measured (``complete`` absent)."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
-    os.replace(tmp, out)
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -382,10 +356,10 @@ def main(argv: list[str] | None = None) -> dict:
             predict_every_study(model, res, study, calib, args.episodes, 300.0 if args.quick else 600.0, args.out, grid)
             return res
         bench_size(res, name, model, DEMO_PX, calib, xq, yq, args.threads, 2 * repeats, warmup, "_demo", res["skipped"])
-        save(res, args.out)
+        write_json(args.out, res)
         bench_size(res, name, model, args.big, upscale(calib[:n_calib_640], args.big), upscale(xq[:n_test_640], args.big),
                    upscale(yq[:n_test_640], args.big), args.threads, repeats, warmup, "", res["skipped"])
-        save(res, args.out)
+        write_json(args.out, res)
     res["big_px"] = args.big
     res["step_ms_640_non_model"] = round(step_ms_640(20 if args.quick else 60, args.big), 2)
     res["paper_steps_per_episode"] = args.paper_steps
@@ -396,7 +370,7 @@ def main(argv: list[str] | None = None) -> dict:
     sp = res["speedup"][first]
     res["target_3x_met"] = any(p != "fp32_eager" and v >= 3.0 and abs(res["ssim_delta"][first][b][p]) <= SSIM_TOL
                                for b, by in sp.items() for p, v in by.items())
-    save(res, args.out)
+    write_json(args.out, res)
     if not args.skip_explore:
         best_backend = min(res["table6_paper_hours"], key=res["table6_paper_hours"].get)
         study = DeploySettings(backend=best_backend, precision=res["table6_precision"][best_backend].replace("_eager", ""),
@@ -407,7 +381,7 @@ def main(argv: list[str] | None = None) -> dict:
     res["loadavg_1m_end"] = round(os.getloadavg()[0], 2)
     res["bench_seconds"] = round(time.perf_counter() - t_start, 1)
     res["complete"] = True
-    save(res, args.out)
+    write_json(args.out, res)
     print(json.dumps({k: res[k] for k in ("latency_ms", "cpu_speedup", "ssim_delta", "iou_delta", "table6_paper_hours",
                                           "target_3x_met")}, indent=1))
     print(f"wrote {args.out} ({res['bench_seconds']} s)")

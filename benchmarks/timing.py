@@ -14,7 +14,7 @@ runs one job in a new interpreter and returns its own peak RSS.
 from __future__ import annotations
 
 import contextlib
-
+import json
 import multiprocessing
 import os
 import resource
@@ -133,3 +133,32 @@ def in_fresh_process(fn: Callable[..., Any], *args: Any) -> tuple[Any, dict[str,
     if not ok:
         raise RuntimeError(f"in_fresh_process({getattr(fn, '__name__', fn)}): {out}")
     return out, {k: round(v, 1) for k, v in mem.items()}
+
+
+def write_json(out: Path, res: dict, indent: int = 1) -> None:
+    """A benchmark's figures to ``out``, atomically (sorted keys): a run cut short keeps the last file."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(res, indent=indent, sort_keys=True) + "\n")
+    os.replace(tmp, out)
+
+
+def print_figures(res: dict, digits: int = 3) -> None:
+    """One ``key  value`` line per figure, keys aligned."""
+    width = max(len(k) for k in res)
+    for k, v in res.items():
+        print(f"{k:<{width}}  {v:.{digits}f}" if isinstance(v, float) else f"{k:<{width}}  {v}")
+
+
+def reset_peak_rss() -> None:
+    """Linux: writing 5 to clear_refs resets VmHWM (the peak RSS) to the current RSS."""
+    with contextlib.suppress(OSError):  # not Linux: the peak stays the process's whole-life peak
+        Path("/proc/self/clear_refs").write_text("5")
+
+
+def vm_hwm_mb() -> float:
+    """The peak RSS since the last ``reset_peak_rss`` (Linux VmHWM), MB."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024.0
+    return peak_rss_mb()

@@ -46,7 +46,6 @@ import sys
 import tempfile
 import time
 import warnings
-import weakref
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -57,8 +56,9 @@ import lightning as L  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from hydra import compose, initialize_config_dir  # noqa: E402
-from timing import interleaved, peak_rss_mb, settings  # noqa: E402
+from timing import interleaved, peak_rss_mb, settings, write_json  # noqa: E402
 from torch.utils.data import DataLoader  # noqa: E402
+from train_measures import LiveTensors, matmul_peak, step_flops  # noqa: E402
 
 from sensemap_bench.config import conf_dir  # noqa: E402
 from sensemap_bench.data import layout  # noqa: E402
@@ -159,79 +159,6 @@ class TrainPath:
         rate = timer.batches * self.batch / (timer.t1 - timer.t0)
         self.rates.append(rate)
         return rate
-
-
-# ---- FLOPs and peak -------------------------------------------------------------------------------
-def step_flops(module, batch) -> float:
-    """FLOPs of one training step's forward and backward (optimiser excluded), by ``flop_counter``."""
-    from torch.utils.flop_counter import FlopCounterMode
-
-    x, y = split_batch(batch)
-    counter = FlopCounterMode(display=False)
-    with counter:
-        if hasattr(module, "discriminator"):  # LaMa: generator step, then discriminator step
-            mask = unknown_mask(x)
-            pred = torch.sigmoid(module.model(x))
-            rec = module.reconstruction(pred, y, mask)
-            fake_logits, fake_feats = module.discriminator(pred)
-            with torch.no_grad():
-                _, real_feats = module.discriminator(y)
-            loss = rec["recon"] + fake_logits.mean() + sum(f.mean() for f in fake_feats)
-            loss.backward()
-            real_in = y.detach().requires_grad_(True)
-            real_logits, _ = module.discriminator(real_in)
-            (grad,) = torch.autograd.grad(real_logits.sum(), real_in, create_graph=True)
-            fake_d, _ = module.discriminator(pred.detach())
-            (real_logits.mean() + grad.pow(2).mean() + fake_d.mean()).backward()
-        else:
-            module.criterion(module.model(x), y).backward()
-    module.zero_grad(set_to_none=True)
-    return float(counter.get_total_flops())
-
-
-def matmul_peak(threads: int, size: int = 1024, repeats: int = 5) -> dict[str, float]:
-    """Best GFLOP/s of a square matmul in fp32 and bf16 on ``threads`` threads (the MFU denominator)."""
-    torch.set_num_threads(threads)
-    a = torch.randn(size, size)
-    fns = {str(dt).split(".")[-1]: (lambda x=a.to(dt): x @ x) for dt in (torch.float32, torch.bfloat16)}
-    t = interleaved(fns, repeats=repeats, warmup=1)
-    torch.set_num_threads(DEFAULT_THREADS)
-    return {k: 2 * size**3 / (v.best_ms / 1e3) / 1e9 for k, v in t.items()}
-
-
-# ---- memory ---------------------------------------------------------------------------------------
-class LiveTensors(torch.utils._python_dispatch.TorchDispatchMode):
-    """Peak bytes of live tensor storages created during the mode (a CPU stand-in for the CUDA
-    allocator's ``max_memory_allocated``): each new storage is counted until it is freed."""
-
-    def __init__(self):
-        super().__init__()
-        self.live = 0
-        self.peak = 0
-        self._seen: set[int] = set()
-
-    def _track(self, t: torch.Tensor) -> None:
-        storage = t.untyped_storage()
-        key = storage.data_ptr() if t.device.type != "meta" else id(storage)
-        if key in self._seen:
-            return
-        nbytes = storage.nbytes()
-        self._seen.add(key)
-        self.live += nbytes
-        self.peak = max(self.peak, self.live)
-
-        def free(key=key, nbytes=nbytes):
-            self._seen.discard(key)
-            self.live -= nbytes
-
-        weakref.finalize(storage, free)
-
-    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
-        out = func(*args, **(kwargs or {}))
-        for t in out if isinstance(out, (tuple, list)) else (out,):
-            if isinstance(t, torch.Tensor):
-                self._track(t)
-        return out
 
 
 def memory_child(case: str, size: int, batch: int, meta: bool) -> dict:
@@ -348,7 +275,7 @@ def main() -> None:
     if args.memory_only:
         flat = json.loads(out.read_text()) if out.is_file() else {"hardware": cpu_summary()}
         flat.update(measure_memory(cases, batch, meta_640=True, timeout=900))
-        write_json(out, flat)
+        save(out, flat)
         print(f"wrote {out}")
         return
     batches, repeats, warm_fits = (1, 2, 0) if args.quick else (3, 4, 1)
@@ -380,10 +307,10 @@ def main() -> None:
                   f"load {os.getloadavg()[0]:.1f}, {time.perf_counter() - t0:.0f} s)", flush=True)
             flat.update(case_keys(case, r, best_peak))
             flat[f"seconds.{case}"] = round(time.perf_counter() - t0, 1)
-            write_json(out, flat)  # after every case: a long run stopped early keeps what it measured
+            save(out, flat)  # after every case: a long run stopped early keeps what it measured
     if args.memory:
         flat.update(measure_memory(cases, batch, meta_640=True, timeout=900))
-    write_json(out, flat)
+    save(out, flat)
     print(f"wrote {out}")
 
 
@@ -410,12 +337,8 @@ def case_keys(case: str, r: dict, best_peak: float) -> dict[str, object]:
     return flat
 
 
-def write_json(out: Path, flat: dict) -> None:
-    flat = {**flat, "load_avg_at_end": [round(v, 2) for v in os.getloadavg()]}
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp")
-    tmp.write_text(json.dumps(flat, indent=2, sort_keys=True) + "\n")
-    os.replace(tmp, out)
+def save(out: Path, flat: dict) -> None:
+    write_json(out, {**flat, "load_avg_at_end": [round(v, 2) for v in os.getloadavg()]}, indent=2)
 
 
 if __name__ == "__main__":

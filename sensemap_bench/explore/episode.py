@@ -36,9 +36,9 @@ import cv2
 import numpy as np
 
 from sensemap_bench.explore.astar import disk_kernel
-from sensemap_bench.explore.base import FrontierExplorerBase, Target
+from sensemap_bench.explore.frontier_explorer import FrontierExplorerBase, Target
 from sensemap_bench.explore.crop import Bounds
-from sensemap_bench.explore.metrics import ra_eq12, ra_recall
+from sensemap_bench.explore.episode_metrics import ra_eq12, ra_recall
 from sensemap_bench.explore.smoothing import polyline_cells
 from sensemap_bench.world.robot import MotionModel, Robot
 from sensemap_bench.world.types import FREE, Pose, new_observation_map
@@ -99,7 +99,7 @@ class EpisodeResult:
     sim_time_s: float
     compute_s: float
     path_length_m: float
-    coverage: float  # ρ, Eq. 11: observation map over the explorable region (explore/metrics.py)
+    coverage: float  # ρ, Eq. 11: observation map over the explorable region (explore/episode_metrics.py)
     ra: float  # RA, Eq. 12: precision of the final map's free cells, over the whole map
     ra_recall: float  # the final map's free cells over the explorable region
     predictions: int

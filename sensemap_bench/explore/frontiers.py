@@ -81,10 +81,6 @@ class Clusters:
     def reachable(self) -> np.ndarray:
         return np.isfinite(self.dist)
 
-    def cost(self, w_prob: float, w_dis: float, meters_per_pixel: float) -> np.ndarray:
-        """Eq. 7: ``w_prob·|0.5 − M| + w_dis·dis`` with dis in metres (inf where unreachable)."""
-        return w_prob * self.uncertainty + w_dis * self.dist * meters_per_pixel
-
 
 def find_clusters(
     prob: np.ndarray,

@@ -36,7 +36,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from sensemap_bench.explore.base import FrontierExplorerBase
+from sensemap_bench.explore.frontier_explorer import FrontierExplorerBase
 from sensemap_bench.explore.crop import Bounds, window
 from sensemap_bench.explore.frontiers import Clusters
 from sensemap_bench.world.observation import local_crop, to_onehot
@@ -123,14 +123,21 @@ class SenseMapExplorer(FrontierExplorerBase):
         return free, ~(free | obstacle), obstacle
 
     def score_terms(self, clusters: Clusters) -> tuple[np.ndarray, float]:
-        """Eq. 7 as ``a + b·dist``: a = w_prob·|0.5 − M| of the cluster, b = w_dis per metre."""
-        return self.w_prob * clusters.uncertainty, self.w_dis * self.mpp
+        return eq7_terms(clusters.uncertainty, self.w_prob, self.w_dis, self.mpp)
 
     def reconstruction(self) -> np.ndarray:
         return self.prob < self.binarize_at
 
     def prediction_map(self) -> np.ndarray:
         return self.last_prediction
+
+
+def eq7_terms(uncertainty: np.ndarray, w_prob: float, w_dis: float, meters_per_pixel: float
+              ) -> tuple[np.ndarray, float]:
+    """Paper Eq. 7, ``C = w_prob·|0.5 − M_PROB| + w_dis·C.dis`` with C.dis in metres, as the (a, b) of
+    ``a + b·dist`` (dist in pixels; inf = unreachable) that ``FrontierExplorerBase.score`` takes:
+    a = w_prob·|0.5 − M| of each cluster, b = w_dis per pixel."""
+    return w_prob * uncertainty, w_dis * meters_per_pixel
 
 
 class GroundTruthPredictor:

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from sensemap_bench.report import claims, figures, paper, query, render, schema
+from sensemap_bench.report import cells, claims, figures, html_page, latex, markdown, paper, query, schema
 from sensemap_bench.report.tables import (
     DEFAULT_UI_BASE,
     TableResult,
@@ -30,8 +30,8 @@ from sensemap_bench.report.tables import (
     build_table,
     check_stats,
     exploration_notes,
-    predictor_notes,
     exploration_rule_notes,
+    predictor_notes,
 )
 
 log = logging.getLogger(__name__)
@@ -62,7 +62,7 @@ def natural_key(text: str) -> list:
 
 
 def coverage_figure(tables: dict[str, TableResult], settings: ReportSettings, work: Path,
-                    warnings: list[str]) -> render.Figure | None:
+                    warnings: list[str]) -> cells.Figure | None:
     """Fig. 7 from the curve artifacts of the Table 6 runs; a run with a bad curve is left out."""
     bands, labels = {}, {}
     for r in tables[schema.FIGURE7_TABLE.id].rows:
@@ -85,7 +85,7 @@ def coverage_figure(tables: dict[str, TableResult], settings: ReportSettings, wo
     fig = figures.plot_coverage(bands, labels)
     png, svg = figures.save(fig, work / "out" / "figures" / "fig7_coverage")
     runs = ", ".join(f"{labels[k]} {b.episodes} episodes" for k, b in bands.items())
-    return render.Figure("fig7", "Fig. 7: coverage ρ vs time", png,
+    return cells.Figure("fig7", "Fig. 7: coverage ρ vs time", png,
                          f"Mean (line) and ±1 std over episodes (band); {runs}.", (svg,))
 
 
@@ -95,7 +95,7 @@ def image_run(r) -> str:
 
 
 def qualitative_figure(tables: list[TableResult], images: tuple[str, str], name: str, title: str,
-                       settings: ReportSettings, work: Path, warnings: list[str]) -> render.Figure | None:
+                       settings: ReportSettings, work: Path, warnings: list[str]) -> cells.Figure | None:
     """One PNG per selected run (``images`` = (artifact folder, "first" | "last")), stacked."""
     prefix, pick = images
     panels, seen = [], set()
@@ -122,7 +122,7 @@ def qualitative_figure(tables: list[TableResult], images: tuple[str, str], name:
         return None
     fig = figures.qualitative_grid(panels)
     (png,) = figures.save(fig, work / "out" / "figures" / name, ("png",))
-    return render.Figure(name, title, png, f"{'Last' if pick == 'last' else 'First'} PNG under "
+    return cells.Figure(name, title, png, f"{'Last' if pick == 'last' else 'First'} PNG under "
                          f"{prefix}/ of each run in the tables above.")
 
 
@@ -167,7 +167,7 @@ def samples_seen(tables: dict[str, TableResult], frame: pd.DataFrame) -> list[tu
     return out
 
 
-def build_report(settings: ReportSettings, frame: pd.DataFrame | None = None) -> tuple[render.Report, Path]:
+def build_report(settings: ReportSettings, frame: pd.DataFrame | None = None) -> tuple[cells.Report, Path]:
     """Query, tabulate, draw and write the report; returns it and the folder it was written to."""
     values = paper.load(settings.paper_values)
     if frame is None:
@@ -199,7 +199,7 @@ def build_report(settings: ReportSettings, frame: pd.DataFrame | None = None) ->
             warnings.append(f"fig7: no coverage curve ({schema.CURVE_ARTIFACT}) in any Table 6 run")
         for w in warnings:
             log.warning("report %s: %s", settings.study, w)
-        report = render.Report(
+        report = cells.Report(
             study=settings.study,
             generated=datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
             tracking_uri=settings.tracking_uri,
@@ -225,24 +225,24 @@ def skip_messages(skips: list[query.Skip]) -> list[str]:
             for (rid, status, reason), cells in where.items()]
 
 
-def relocate(fig: render.Figure, old: Path, new: Path) -> render.Figure:
+def relocate(fig: cells.Figure, old: Path, new: Path) -> cells.Figure:
     move = lambda p: new / p.relative_to(old)
-    return render.Figure(fig.name, fig.title, move(fig.png), fig.caption, tuple(move(p) for p in fig.extra))
+    return cells.Figure(fig.name, fig.title, move(fig.png), fig.caption, tuple(move(p) for p in fig.extra))
 
 
-def write(report: render.Report, out: Path) -> None:
+def write(report: cells.Report, out: Path) -> None:
     (out / "tables").mkdir(parents=True, exist_ok=True)
-    (out / "report.md").write_text(render.to_markdown(report))
-    (out / "report.html").write_text(render.to_html(report))
-    (out / "report.tex").write_text("\n".join(render.latex_table(t) for t in report.tables))
-    (out / "cells.csv").write_text(render.to_csv(report.tables))
+    (out / "report.md").write_text(markdown.to_markdown(report))
+    (out / "report.html").write_text(html_page.to_html(report))
+    (out / "report.tex").write_text("\n".join(latex.latex_table(t) for t in report.tables))
+    (out / "cells.csv").write_text(cells.to_csv(report.tables))
     (out / "claims.json").write_text(json.dumps({"study": report.study, "generated": report.generated,
                                                  "summary": claims.summary(report.claims),
                                                  "claims": [c.to_json() for c in report.claims]},
                                                 indent=2, ensure_ascii=False) + "\n")
     for t in report.tables:
-        (out / "tables" / f"{t.spec.id}.csv").write_text(render.to_csv([t]))
-        (out / "tables" / f"{t.spec.id}.tex").write_text(render.latex_table(t))
+        (out / "tables" / f"{t.spec.id}.csv").write_text(cells.to_csv([t]))
+        (out / "tables" / f"{t.spec.id}.tex").write_text(latex.latex_table(t))
 
 
 def replace_dir(src: Path, dst: Path) -> None:

@@ -71,7 +71,7 @@ class Column:
     id: str
     label: str
     metric: str
-    fmt: str = ".3f"  # a format spec, or "auto" (digits by magnitude, see render.number)
+    fmt: str = ".3f"  # a format spec, or "auto" (digits by magnitude, see cells.number)
     scale: float = 1.0
     better: str = "higher"  # "higher" | "lower" | "": printed as ↑ / ↓ / nothing in headers
     backbone: bool = False  # depends on an ImageNet network: uncalibrated when weights=random

@@ -285,7 +285,7 @@ def exploration_notes(t: TableResult, base: str = "frontier") -> tuple[str, ...]
 
 
 #: printed under Table 6: which map is M in each equation and which region each sum runs over
-#: (sensemap_bench/explore/metrics.py; paper Eq. 11-12, source lines 413-421)
+#: (sensemap_bench/explore/episode_metrics.py; paper Eq. 11-12, source lines 413-421)
 METRIC_RULE = ("ρ (Eq. 11): M = the observation map (what the LiDAR saw) for every explorer, summed over the "
                "explorable region (ground-truth free cells connected to the start); predictions never count, "
                "as ρ is exploration coverage and the frontier explorer has no prediction. RA (Eq. 12): a "

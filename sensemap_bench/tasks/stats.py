@@ -13,7 +13,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
-from sensemap_bench.data import ensure_dataset, stats
+from sensemap_bench.data import dataset_stats, ensure_dataset
 from sensemap_bench.data.identity import dataset_tags
 from sensemap_bench.tracking.inputs import log_dataset
 from sensemap_bench.tracking.run import TrackedRun
@@ -21,18 +21,18 @@ from sensemap_bench.tracking.run import TrackedRun
 log = logging.getLogger(__name__)
 
 
-def run(cfg: DictConfig, tracked: TrackedRun) -> stats.StatsResult:
+def run(cfg: DictConfig, tracked: TrackedRun) -> dataset_stats.StatsResult:
     root = ensure_dataset(cfg, progress=bool(cfg.task.get("progress", True)))
     out = Path(str(cfg.task.out_dir))
     out.mkdir(parents=True, exist_ok=True)
     frames = [int(f) for f in cfg.task.get("frames", [0])]
-    counts = stats.collect_counts(root, frames=frames, workers=int(cfg.task.get("workers", 1) or 1),
+    counts = dataset_stats.collect_counts(root, frames=frames, workers=int(cfg.task.get("workers", 1) or 1),
                                   progress=bool(cfg.task.get("progress", True)),
                                   verify=bool(cfg.task.get("verify", False)))
-    paper = stats.paper_values()
-    result = stats.compute_tables(counts, paper)
+    paper = dataset_stats.paper_values()
+    result = dataset_stats.compute_tables(counts, paper)
     title = f"Dataset statistics: {root.name}"
-    md = stats.markdown(result, title, paper)
+    md = dataset_stats.markdown(result, title, paper)
     files = {
         "md": out / "dataset_stats.md",
         "csv": out / "dataset_stats.csv",
@@ -43,10 +43,10 @@ def run(cfg: DictConfig, tracked: TrackedRun) -> stats.StatsResult:
     counts.to_csv(files["counts"], index=False)
     n_sheet = int(cfg.task.get("contact_sheet", 8) or 0)
     if n_sheet:
-        files["sheet"] = stats.contact_sheet(root, out / "dataset_contact_sheet.png", n=n_sheet)
+        files["sheet"] = dataset_stats.contact_sheet(root, out / "dataset_contact_sheet.png", n=n_sheet)
     tracked.set_tags({**dataset_tags(cfg), "dataset_id": root.name, "dataset_path": str(root)})
     log_dataset(tracked, root, "statistics")
-    tracked.log_metrics(stats.headline(result))
+    tracked.log_metrics(dataset_stats.headline(result))
     for path in files.values():
         tracked.log_artifact(path, "stats")
     print(md)

@@ -7,7 +7,7 @@ import logging
 
 from hydra.utils import instantiate
 
-from sensemap_bench.world.stats import as_dict, plan_stats, summarise
+from sensemap_bench.world.layout_stats import as_dict, plan_stats, summarise
 
 log = logging.getLogger(__name__)
 

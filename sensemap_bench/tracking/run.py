@@ -1,7 +1,8 @@
 """One MLflow run per job, ended FINISHED, FAILED (traceback attached) or KILLED; never left RUNNING.
 
 Uses ``MlflowClient`` with an explicit URI rather than the fluent API's process-global state, so
-Lightning's logger, parallel jobs and tests cannot pick up a stale default store.
+Lightning's logger, parallel jobs and tests cannot pick up a stale default store. Which signal ended
+a job (KILLED, not FAILED) is ``tracking.signals``' business.
 """
 
 from __future__ import annotations
@@ -25,6 +26,14 @@ from omegaconf import DictConfig, OmegaConf
 from sensemap_bench.config import project_root
 from sensemap_bench.tracking import owner as owners
 from sensemap_bench.tracking import provenance
+from sensemap_bench.tracking.signals import (
+    clear_received,
+    install_sigint,
+    install_sigterm,
+    interrupt_signal,
+    restore_sigint,
+    restore_sigterm,
+)
 from sensemap_bench.tracking.store import (
     TrackingUnavailable,
     check_reachable,
@@ -61,15 +70,6 @@ def compact_errors() -> bool:
         return HydraConfig.initialized() and Path(str(HydraConfig.get().runtime.output_dir)).is_dir()
     except Exception:  # noqa: BLE001 - no Hydra runtime: leave exceptions alone
         return False
-
-
-class Terminated(BaseException):
-    """Raised in the main thread on SIGTERM (e.g. SLURM pre-emption) so the run ends KILLED."""
-
-
-#: Signals received since the current job's run opened. Lightning turns a KeyboardInterrupt into
-#: ``SystemExit(1)``, so the exception alone cannot tell an interrupted job from a failed one.
-_RECEIVED: list[int] = []
 
 
 @dataclass
@@ -302,7 +302,7 @@ def tracked_run(cfg: DictConfig, task: str | None = None, resume: bool = False) 
     os.environ[RUN_ENV] = run_id  # inherited by ranks Lightning launches for this job
     os.environ[RESUMED_ENV] = "1" if resumed else "0"
 
-    _RECEIVED.clear()
+    clear_received()
     previous = install_sigterm()
     previous_int = install_sigint()
     status = "FINISHED"
@@ -379,86 +379,6 @@ def log_provenance(
     run.log_params(provenance.flatten(OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"])))
     run.log_text(OmegaConf.to_yaml(cfg, resolve=True), "config/config.yaml")
     run.log_text(OmegaConf.to_yaml(OmegaConf.create(overrides)), "config/overrides.yaml")
-
-
-def install_sigterm():
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        return None
-
-    owner = os.getpid()
-
-    def handler(signum, frame):
-        if os.getpid() != owner:
-            # a forked worker (multiprocessing pool) inherited this handler: die as SIGTERM means,
-            # so Pool.terminate() can reap it instead of unwinding a worker loop
-            signal.signal(signum, signal.SIG_DFL)
-            os.kill(os.getpid(), signum)
-            return
-        _RECEIVED.append(signum)
-        raise Terminated(f"signal {signum}")
-
-    global _FORK_HOOKED
-    if not _FORK_HOOKED:
-        # A forked child gets the default action at once: the handler above only runs when the
-        # kernel hands SIGTERM to the child's main thread, and a pool worker blocked on its task
-        # queue while a torch/numba thread takes the signal would never exit (Pool.terminate hangs).
-        os.register_at_fork(after_in_child=_default_sigterm_in_child)
-        _FORK_HOOKED = True
-    previous = signal.signal(signal.SIGTERM, handler)
-    _HANDLERS.add(handler)
-    return previous
-
-
-_FORK_HOOKED = False
-_HANDLERS: set = set()
-
-
-def _default_sigterm_in_child() -> None:
-    if signal.getsignal(signal.SIGTERM) in _HANDLERS:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
-
-def restore_sigterm(previous) -> None:
-    if previous is not None:
-        signal.signal(signal.SIGTERM, previous)
-
-
-def install_sigint():
-    """Ctrl-C raises ``KeyboardInterrupt`` as usual, and is remembered (see ``_RECEIVED``); further
-    Ctrl-Cs while the job winds down are ignored, so its run still gets its status."""
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        return None
-    owner = os.getpid()
-
-    def handler(signum, frame):
-        if os.getpid() != owner:  # a forked worker: the parent stops it
-            return
-        if _RECEIVED:
-            return
-        _RECEIVED.append(signum)
-        raise KeyboardInterrupt
-
-    return signal.signal(signal.SIGINT, handler)
-
-
-def restore_sigint(previous) -> None:
-    if previous is not None:
-        signal.signal(signal.SIGINT, previous)
-
-
-def interrupt_signal(exc: BaseException) -> int | None:
-    """The signal that ended the job (SIGINT, SIGTERM), or None for an ordinary failure."""
-    if _RECEIVED:
-        return _RECEIVED[0]
-    if isinstance(exc, KeyboardInterrupt):
-        return signal.SIGINT
-    if isinstance(exc, Terminated):
-        return signal.SIGTERM
-    return None
 
 
 def writable(uri: str, fn):

@@ -17,16 +17,10 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
 from sensemap_bench.config import project_root
-from sensemap_bench.tracking import provenance
 from sensemap_bench.tracking import owner as owners
-from sensemap_bench.tracking.run import (
-    PARENT_ENV,
-    SWEEP_ENV,
-    install_sigterm,
-    make_client,
-    restore_sigterm,
-    tracking_settings,
-)
+from sensemap_bench.tracking import provenance
+from sensemap_bench.tracking.run import PARENT_ENV, SWEEP_ENV, make_client, tracking_settings
+from sensemap_bench.tracking.signals import install_sigterm, restore_sigterm
 from sensemap_bench.tracking.store import (
     TrackingUnavailable,
     ensure_experiment,

@@ -3,8 +3,8 @@ import pytest
 
 from baselines.frontier import FrontierExplorer
 from sensemap_bench.explore.episode import EpisodeSettings, run_episode
-from sensemap_bench.explore.metrics import coverage_on_grid
-from sensemap_bench.explore.render import final_maps_image
+from sensemap_bench.explore.episode_metrics import coverage_on_grid
+from sensemap_bench.explore.episode_pictures import final_maps_image
 from sensemap_bench.explore.sensemap_explorer import GroundTruthPredictor, SenseMapExplorer
 from sensemap_bench.world.lidar import Lidar
 from sensemap_bench.world.types import Pose

@@ -64,7 +64,7 @@ def test_explore_task_logs_rows_curves_pngs_and_oracle_beats_frontier(tmp_path, 
 def test_predictor_lookup_takes_the_newest_run_of_this_scale_loss_and_input_size(tmp_path):
     from omegaconf import OmegaConf
 
-    from sensemap_bench.tasks.explore import resolve_predictor_source
+    from sensemap_bench.explore.predictor_choice import resolve_predictor_source
 
     uri = f"sqlite:///{tmp_path / 'store.db'}"
     client = MlflowClient(uri)
@@ -93,7 +93,7 @@ def test_predictor_lookup_takes_the_newest_run_of_this_scale_loss_and_input_size
 def test_predictor_lookup_refuses_a_run_of_another_scale_or_size_naming_it(tmp_path):
     from omegaconf import OmegaConf
 
-    from sensemap_bench.tasks.explore import resolve_predictor_source
+    from sensemap_bench.explore.predictor_choice import resolve_predictor_source
 
     uri = f"sqlite:///{tmp_path / 'store.db'}"
     client = MlflowClient(uri)

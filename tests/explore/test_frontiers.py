@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from sensemap_bench.explore.frontiers import find_clusters, frontier_mask, label_clusters
+from sensemap_bench.explore.sensemap_explorer import eq7_terms
 from tests.explore.reference import (
     cluster_summary_ref,
     clusters_ref,
@@ -70,7 +71,8 @@ def test_scipy_reference_matches_ours_and_the_loop_reference(seed):
     cl = find_clusters(prob, free, unknown, dist)
     ref = find_clusters_scipy(prob, free, unknown, dist, 10.0, 1.0, 0.0625)
     assert cl.n > 3 and same_clusters(cl, ref) is None
-    np.testing.assert_array_equal(cl.target[np.argmin(cl.cost(10.0, 1.0, 0.0625))], ref["chosen"])
+    a, b = eq7_terms(cl.uncertainty, 10.0, 1.0, 0.0625)
+    np.testing.assert_array_equal(cl.target[np.argmin(a + b * cl.dist)], ref["chosen"])
     loop = cluster_summary_ref(prob, free, unknown, dist)
     assert sorted(v[0] for v in loop.values()) == sorted(ref["size"].tolist())
     moved = cl.target.copy()
@@ -87,7 +89,8 @@ def test_min_size_drops_small_clusters_and_cost():
     cl = find_clusters(obs, free, unknown, None, min_size=2)
     assert cl.n == 1 and cl.size[0] == 36
     assert cl.uncertainty[0] == 0.0  # plain observation: unknown is exactly 0.5
-    assert cl.cost(2.0, 1.0, 0.05)[0] == 0.0
+    a, b = eq7_terms(cl.uncertainty, 2.0, 1.0, 0.05)
+    assert a[0] + b * cl.dist[0] == 0.0
     assert free[tuple(cl.target[0])]
 
 
@@ -97,7 +100,8 @@ def test_unreachable_cluster_has_no_target():
     free, unknown = obs == 0.0, obs == 0.5
     cl = find_clusters(obs, free, unknown, np.full(obs.shape, np.inf))
     assert cl.n == 1 and not cl.reachable[0] and (cl.target[0] == -1).all()
-    assert math.isinf(cl.cost(1.0, 1.0, 0.05)[0])
+    a, b = eq7_terms(cl.uncertainty, 1.0, 1.0, 0.05)
+    assert math.isinf(a[0] + b * cl.dist[0])
 
 
 def test_shape_mismatch_raises():

@@ -5,7 +5,7 @@ import pytest
 
 from baselines.frontier import FrontierExplorer
 from sensemap_bench.explore.episode import EpisodeSettings, explorable_region, run_episode
-from sensemap_bench.explore.metrics import coverage_eq11, ra_eq12, ra_recall
+from sensemap_bench.explore.episode_metrics import coverage_eq11, ra_eq12, ra_recall
 from sensemap_bench.explore.sensemap_explorer import SenseMapExplorer
 from sensemap_bench.world.lidar import Lidar
 from sensemap_bench.world.raster import WorldMap, start_region

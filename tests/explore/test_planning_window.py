@@ -12,7 +12,7 @@ import pytest
 
 from baselines.frontier import FrontierExplorer
 from sensemap_bench.explore.astar import distance_field, nearest_target, reachable_region
-from sensemap_bench.explore.base import PlanOutcome, Target
+from sensemap_bench.explore.frontier_explorer import PlanOutcome, Target
 from sensemap_bench.explore.crop import Bounds
 from sensemap_bench.explore.episode import EpisodeSettings, run_episode
 from sensemap_bench.explore.frontiers import find_clusters

@@ -121,7 +121,8 @@ def fitted(tmp_path_factory):
 def test_checkpoint_of_a_real_fit_describes_itself_and_loads_through_the_explorer(fitted, tmp_path):
     from omegaconf import OmegaConf
 
-    from sensemap_bench.tasks.explore import WorldSettings, build_explorer, resolve_predictor_source
+    from sensemap_bench.explore.predictor_choice import resolve_predictor_source
+    from sensemap_bench.tasks.explore import WorldSettings, build_explorer
     from sensemap_bench.train.checkpoints import export_weights
 
     cfg, best, module = fitted
@@ -153,7 +154,7 @@ def test_checkpoint_of_a_real_fit_describes_itself_and_loads_through_the_explore
 def test_a_checkpoint_of_another_input_size_or_loss_is_refused_by_name(fitted):
     from omegaconf import OmegaConf
 
-    from sensemap_bench.tasks.explore import resolve_predictor_source
+    from sensemap_bench.explore.predictor_choice import resolve_predictor_source
 
     cfg, best, _ = fitted
     explorer = OmegaConf.merge(cfg.explorer, {"predictor": {"checkpoint": str(best), "loss": "mse"}})

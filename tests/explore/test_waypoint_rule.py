@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sensemap_bench.explore.base import FrontierExplorerBase
+from sensemap_bench.explore.frontier_explorer import FrontierExplorerBase
 from sensemap_bench.world.types import UNKNOWN, Pose
 
 

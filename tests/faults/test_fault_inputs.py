@@ -17,7 +17,7 @@ from mlflow.tracking import MlflowClient
 from sensemap_bench.config import conf_dir
 from sensemap_bench.data.simulate import MapJob, SimSettings, simulate_map
 from sensemap_bench.explore.predictor import load_predictor
-from sensemap_bench.tasks.explore import check_predictor_run
+from sensemap_bench.explore.predictor_choice import check_predictor_run
 from sensemap_bench.tracking.testing import run_app
 from sensemap_bench.world.rosmap import load_rosmap
 

@@ -13,7 +13,7 @@ import pytest
 
 import baselines
 import sensemap_bench
-from sensemap_bench.data import layout, stats
+from sensemap_bench.data import dataset_stats, layout
 from sensemap_bench.tracking.testing import REPO
 from sensemap_bench.workers import WorkerError, portable
 
@@ -94,5 +94,5 @@ def test_corrupt_png_met_in_a_worker_names_the_file(tmp_path):
     bad = layout.obs_path(root, "test", "test0009.png")
     bad.write_bytes(bad.read_bytes()[:60])
     with pytest.raises(layout.LayoutError) as err:
-        stats.collect_counts(root, workers=2, progress=False)
+        dataset_stats.collect_counts(root, workers=2, progress=False)
     assert err.value.path == bad and "truncated PNG" in str(err.value)

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from report_store import EXPERIMENT
 
-from sensemap_bench.report import render, schema
+from sensemap_bench.report import cells, schema
 from sensemap_bench.report.build import ReportSettings, build_report, natural_key
 
 REPO_PAPER = Path(__file__).resolve().parents[2] / "reports" / "paper_values.yaml"
@@ -82,7 +82,7 @@ def test_markdown_shows_cells_links_missing_and_skips(built, store):
     assert md.count("‡ The paper contradicts itself on UNet with the hybrid loss") == 2  # under Tables 4, 5
     assert "| UNet | 43.57 | 0.720 | 0.69" not in md or "0.690‡" in md
     assert "n/a" not in "\n".join(ln for ln in md.splitlines() if ln.startswith("| SenseMapLarge"))
-    assert "random (uncalibrated)" in md and render.UNCALIBRATED_NOTE in md
+    assert "random (uncalibrated)" in md and cells.UNCALIBRATED_NOTE in md
     assert "| SenseMapNet | 14.36 | 14.36 | 0.720 | 0.780 | 0.330 | 0.680 | 99.75 | 239.79 |" in md
     assert ("- `python -m sensemap_bench task=train experiment=demo model=unet loss=mse` "
             "(table4 / UNet + MSE; extra_prediction / UNet + MSE)") in md
@@ -172,14 +172,14 @@ def test_natural_key_orders_epochs():
 
 def test_number_formats():
     col = schema.Column("t", "T", "m", ".1f")
-    cell = lambda p: render.Cell(1.0, p)
-    assert render.paper_text(cell(2335.56), col) == "2335.56"  # published digits are kept
-    assert render.paper_text(cell(0.91), schema.Column("c", "C", "m", ".3f")) == "0.910"
-    assert render.paper_text(cell(None), col) == "n/a"
-    assert render.paper_text(render.Cell(1.0, None, paper_note="not reported"), col) == "not reported"
-    assert render.paper_text(render.Cell(1.0, 0.74, paper_mark="‡"), schema.Column("c", "C", "m", ".3f")) == "0.740‡"
-    assert render.paper_text(cell(2609427612.08), schema.Column("v", "V", "m", "auto")) == "2,609,427,612.08"
-    assert [render.number(v, "auto") for v in (107041.81, 47.93, 0.41)] == ["107,042", "47.93", "0.410"]
+    cell = lambda p: cells.Cell(1.0, p)
+    assert cells.paper_text(cell(2335.56), col) == "2335.56"  # published digits are kept
+    assert cells.paper_text(cell(0.91), schema.Column("c", "C", "m", ".3f")) == "0.910"
+    assert cells.paper_text(cell(None), col) == "n/a"
+    assert cells.paper_text(cells.Cell(1.0, None, paper_note="not reported"), col) == "not reported"
+    assert cells.paper_text(cells.Cell(1.0, 0.74, paper_mark="‡"), schema.Column("c", "C", "m", ".3f")) == "0.740‡"
+    assert cells.paper_text(cell(2609427612.08), schema.Column("v", "V", "m", "auto")) == "2,609,427,612.08"
+    assert [cells.number(v, "auto") for v in (107041.81, 47.93, 0.41)] == ["107,042", "47.93", "0.410"]
 
 
 def test_scale_shows_a_disagreeing_tag(built):
@@ -187,5 +187,5 @@ def test_scale_shows_a_disagreeing_tag(built):
 
     report, _ = built
     run = report.table("table4").row("unet/mix").run
-    assert render.scale_text(run) == "demo"
-    assert render.scale_text(dataclasses.replace(run, scale_tag="custom")) == "demo (tag custom)"
+    assert cells.scale_text(run) == "demo"
+    assert cells.scale_text(dataclasses.replace(run, scale_tag="custom")) == "demo (tag custom)"

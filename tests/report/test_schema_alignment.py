@@ -34,7 +34,7 @@ def test_training_keys_are_logged_by_the_evaluation():
 def test_exploration_keys_are_the_explore_summary():
     from sensemap_bench.explore.coverage_times import time_keys
     from sensemap_bench.explore.efficiency import EFFICIENCY_KEYS
-    from sensemap_bench.explore.metrics import SUMMARY_KEYS
+    from sensemap_bench.explore.episode_metrics import SUMMARY_KEYS
 
     logged = {f"{k}_mean" for k in (*SUMMARY_KEYS, *time_keys(), "coverage_auc", *EFFICIENCY_KEYS)} | {"episodes"}
     logged |= {f"{k}_n" for k in time_keys()}
@@ -65,7 +65,7 @@ def test_image_folders_and_tags_match_the_tasks():
 
 
 def test_stats_csv_rows_are_the_schemas():
-    from sensemap_bench.data.stats import ROWS, STATISTICS
+    from sensemap_bench.data.dataset_stats import ROWS, STATISTICS
 
     assert tuple(STATISTICS) == schema.STATISTICS
     logged = {(table, row) for table, row, _ in ROWS}

@@ -4,7 +4,7 @@ import multiprocessing as mp
 import signal
 import time
 
-from sensemap_bench.tracking.run import Terminated, install_sigterm, restore_sigterm
+from sensemap_bench.tracking.signals import Terminated, install_sigterm, restore_sigterm
 
 
 def _sleep_forever():

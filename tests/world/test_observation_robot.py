@@ -5,7 +5,7 @@ from sensemap_bench.world.lidar import Lidar
 from sensemap_bench.world.observation import from_onehot, local_crop, to_onehot
 from sensemap_bench.world.procedural import generate
 from sensemap_bench.world.raster import rasterize
-from sensemap_bench.world.render import (
+from sensemap_bench.world.map_pictures import (
     render_crop,
     render_grid,
     render_observation,

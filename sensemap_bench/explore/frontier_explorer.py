@@ -83,7 +83,7 @@ class FrontierExplorerBase:
     """
 
     name = "base"
-    #: the map M of ρ (Eq. 11) and of RA (Eq. 12) for this explorer (explore/metrics.py says why)
+    #: the map M of ρ (Eq. 11) and of RA (Eq. 12) for this explorer (explore/episode_metrics.py says why)
     rho_map = "observation"
     ra_map = "observation (free cells; the paper reports no RA without a prediction)"
 
