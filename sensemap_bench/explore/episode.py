@@ -36,9 +36,9 @@ import cv2
 import numpy as np
 
 from sensemap_bench.explore.astar import disk_kernel
-from sensemap_bench.explore.frontier_explorer import FrontierExplorerBase, Target
 from sensemap_bench.explore.crop import Bounds
 from sensemap_bench.explore.episode_metrics import ra_eq12, ra_recall
+from sensemap_bench.explore.frontier_explorer import FrontierExplorerBase, Target
 from sensemap_bench.explore.smoothing import polyline_cells
 from sensemap_bench.world.robot import MotionModel, Robot
 from sensemap_bench.world.types import FREE, Pose, new_observation_map

@@ -14,8 +14,8 @@ frontier of the observation map, whatever the prediction says about it).
 
 from __future__ import annotations
 
-from sensemap_bench.explore.frontier_explorer import FrontierExplorerBase, PlanOutcome, Target
 from sensemap_bench.explore.crop import Bounds
+from sensemap_bench.explore.frontier_explorer import FrontierExplorerBase, PlanOutcome, Target
 from sensemap_bench.explore.sensemap_explorer import SenseMapExplorer
 from sensemap_bench.world.types import Pose
 

@@ -36,8 +36,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from sensemap_bench.explore.frontier_explorer import FrontierExplorerBase
 from sensemap_bench.explore.crop import Bounds, window
+from sensemap_bench.explore.frontier_explorer import FrontierExplorerBase
 from sensemap_bench.explore.frontiers import Clusters
 from sensemap_bench.world.observation import local_crop, to_onehot
 from sensemap_bench.world.types import UNKNOWN, Pose

@@ -17,7 +17,6 @@ import lightning as L
 import torch
 from torch import nn
 
-
 #: LightningModule attribute names whose entries are rebuilt, never checkpointed.
 FROZEN_PREFIXES = ("criterion.", "perceptual.")
 

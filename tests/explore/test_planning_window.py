@@ -12,9 +12,9 @@ import pytest
 
 from baselines.frontier import FrontierExplorer
 from sensemap_bench.explore.astar import distance_field, nearest_target, reachable_region
-from sensemap_bench.explore.frontier_explorer import PlanOutcome, Target
 from sensemap_bench.explore.crop import Bounds
 from sensemap_bench.explore.episode import EpisodeSettings, run_episode
+from sensemap_bench.explore.frontier_explorer import PlanOutcome, Target
 from sensemap_bench.explore.frontiers import find_clusters
 from sensemap_bench.explore.sensemap_explorer import GroundTruthPredictor, SenseMapExplorer
 from sensemap_bench.world.lidar import Lidar

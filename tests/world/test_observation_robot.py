@@ -2,9 +2,6 @@ import numpy as np
 import pytest
 
 from sensemap_bench.world.lidar import Lidar
-from sensemap_bench.world.observation import from_onehot, local_crop, to_onehot
-from sensemap_bench.world.procedural import generate
-from sensemap_bench.world.raster import rasterize
 from sensemap_bench.world.map_pictures import (
     render_crop,
     render_grid,
@@ -12,6 +9,9 @@ from sensemap_bench.world.map_pictures import (
     render_plan,
     render_trajectory,
 )
+from sensemap_bench.world.observation import from_onehot, local_crop, to_onehot
+from sensemap_bench.world.procedural import generate
+from sensemap_bench.world.raster import rasterize
 from sensemap_bench.world.robot import MotionModel, Robot
 from sensemap_bench.world.types import UNKNOWN, Pose, new_observation_map
 
