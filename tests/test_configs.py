@@ -278,8 +278,12 @@ def check_world(cfg, option, tmp_path, folders):
     grid = np.ones((81, 81), np.uint8)
     grid[1:-1, 1:-1] = 0
     scan = lidar.scan(grid, Pose(40.0, 40.0, 0.0))
-    assert len(scan.ranges) == cfg.world.lidar.beams and ws.lidar_for(0).range_px == lidar.range_px
-    assert ws.crop_half_px == cfg.world.crop_half_px
+    assert len(scan.ranges) == cfg.world.lidar.beams
+    # the episodes' sensor is the dataset's: same class, range and gap fill
+    episode_lidar = ws.lidar_for(2**40 + 7)
+    assert type(episode_lidar) is type(lidar)
+    assert (episode_lidar.range_px, episode_lidar.fill_spacing_px) == (lidar.range_px, lidar.fill_spacing_px)
+    assert (ws.crop_half_px, ws.pad_px) == (cfg.world.crop_half_px, cfg.world.pad_px)
 
 
 CHECKS: dict[str, Callable] = {
