@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+
 import getpass
 import os
 import subprocess
