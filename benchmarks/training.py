@@ -9,7 +9,7 @@ crops read at 64 px, as ``experiment=demo`` loads them), two Lightning fits of t
 module over PNGs on disk are timed in one interleaved run (``timing.interleaved``: the same warm-up
 and repeats, A B A B, so load from other processes hits both alike):
 
-* tuned: the trainer's defaults (``trainer.threads: auto``, ``precision: auto``, ``channels_last:
+* tuned: the trainer's defaults (``task.threads: auto``, ``precision: auto``, ``channels_last:
   auto``, ``optimizer.fused: true``, ``cache_decoded: true``; see ``sensemap_bench/train/speed.py``):
   ``train_samples_per_s.<model>_<loss>``;
 * reference, plain fp32 eager: every switch off (torch's default threads, ``32-true``, NCHW, foreach
@@ -46,7 +46,6 @@ import sys
 import tempfile
 import time
 import warnings
-import weakref
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -57,8 +56,9 @@ import lightning as L  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from hydra import compose, initialize_config_dir  # noqa: E402
-from timing import interleaved, peak_rss_mb, settings  # noqa: E402
+from timing import interleaved, peak_rss_mb, settings, write_json  # noqa: E402
 from torch.utils.data import DataLoader  # noqa: E402
+from train_measures import LiveTensors, matmul_peak, step_flops  # noqa: E402
 
 from sensemap_bench.config import conf_dir  # noqa: E402
 from sensemap_bench.data import layout  # noqa: E402
@@ -72,8 +72,8 @@ CASES = ("unet_mse", "unet_mix", "sensemapnet_mse", "sensemapnet_mix", "sensemap
 #: each model's table loss (Tables 4-5: hybrid for the supervised models; LaMa its own protocol)
 TABLE_LOSS = {"unet": "mix", "sensemapnet": "mix", "sensemapnet_large": "mix", "lama_fourier": "lama"}
 PAPER = {"epochs": 300, "samples": 23049, "train_share": 0.75, "size": 640}
-PLAIN = ["trainer.threads=null", "trainer.precision=32-true", "trainer.channels_last=false",
-         "trainer.optimizer.fused=false", "trainer.cache_decoded=false"]
+PLAIN = ["task.threads=null", "trainer.precision=32-true", "task.channels_last=false",
+         "optimizer.fused=false", "datamodule.cache=false"]
 DEFAULT_THREADS = torch.get_num_threads()
 DEMO_CROP, DEMO_SIZE = 128, 64  # experiment=demo: 128-px crops, loader.resize 64
 
@@ -131,15 +131,15 @@ class TrainPath:
 
     def __init__(self, cfg, root: Path, names: list[str], batch: int, batches: int, warm: int,
                  threads: int | None = None):
-        t = cfg.trainer
+        t, dm = cfg.trainer, cfg.datamodule
         torch.manual_seed(0)  # the same initial weights for every path
         self.module, self.tags = build_module(cfg)
         self.precision = speed.resolve_precision(t.precision)
-        if speed.resolve_channels_last(t.channels_last, self.precision):
+        if speed.resolve_channels_last(cfg.task.channels_last, self.precision):
             self.module.to(memory_format=torch.channels_last)
-        self.threads = threads or speed.resolve_threads(t.threads) or DEFAULT_THREADS
-        data = SenseMapDataset(root, "train", names=names, resize=DEMO_SIZE, cache=bool(t.cache_decoded))
-        self.loader = DataLoader(data, batch_size=batch, shuffle=True, num_workers=int(t.num_workers),
+        self.threads = threads or speed.resolve_threads(cfg.task.threads) or DEFAULT_THREADS
+        data = SenseMapDataset(root, "train", names=names, resize=DEMO_SIZE, cache=bool(dm.cache))
+        self.loader = DataLoader(data, batch_size=batch, shuffle=True, num_workers=int(dm.num_workers),
                                  drop_last=True, generator=torch.Generator().manual_seed(0))
         self.batch, self.batches, self.warm = batch, batches, warm
         self.deterministic = bool(t.deterministic)
@@ -161,86 +161,13 @@ class TrainPath:
         return rate
 
 
-# ---- FLOPs and peak -------------------------------------------------------------------------------
-def step_flops(module, batch) -> float:
-    """FLOPs of one training step's forward and backward (optimiser excluded), by ``flop_counter``."""
-    from torch.utils.flop_counter import FlopCounterMode
-
-    x, y = split_batch(batch)
-    counter = FlopCounterMode(display=False)
-    with counter:
-        if hasattr(module, "discriminator"):  # LaMa: generator step, then discriminator step
-            mask = unknown_mask(x)
-            pred = torch.sigmoid(module.model(x))
-            rec = module.reconstruction(pred, y, mask)
-            fake_logits, fake_feats = module.discriminator(pred)
-            with torch.no_grad():
-                _, real_feats = module.discriminator(y)
-            loss = rec["recon"] + fake_logits.mean() + sum(f.mean() for f in fake_feats)
-            loss.backward()
-            real_in = y.detach().requires_grad_(True)
-            real_logits, _ = module.discriminator(real_in)
-            (grad,) = torch.autograd.grad(real_logits.sum(), real_in, create_graph=True)
-            fake_d, _ = module.discriminator(pred.detach())
-            (real_logits.mean() + grad.pow(2).mean() + fake_d.mean()).backward()
-        else:
-            module.criterion(module.model(x), y).backward()
-    module.zero_grad(set_to_none=True)
-    return float(counter.get_total_flops())
-
-
-def matmul_peak(threads: int, size: int = 1024, repeats: int = 5) -> dict[str, float]:
-    """Best GFLOP/s of a square matmul in fp32 and bf16 on ``threads`` threads (the MFU denominator)."""
-    torch.set_num_threads(threads)
-    a = torch.randn(size, size)
-    fns = {str(dt).split(".")[-1]: (lambda x=a.to(dt): x @ x) for dt in (torch.float32, torch.bfloat16)}
-    t = interleaved(fns, repeats=repeats, warmup=1)
-    torch.set_num_threads(DEFAULT_THREADS)
-    return {k: 2 * size**3 / (v.best_ms / 1e3) / 1e9 for k, v in t.items()}
-
-
-# ---- memory ---------------------------------------------------------------------------------------
-class LiveTensors(torch.utils._python_dispatch.TorchDispatchMode):
-    """Peak bytes of live tensor storages created during the mode (a CPU stand-in for the CUDA
-    allocator's ``max_memory_allocated``): each new storage is counted until it is freed."""
-
-    def __init__(self):
-        super().__init__()
-        self.live = 0
-        self.peak = 0
-        self._seen: set[int] = set()
-
-    def _track(self, t: torch.Tensor) -> None:
-        storage = t.untyped_storage()
-        key = storage.data_ptr() if t.device.type != "meta" else id(storage)
-        if key in self._seen:
-            return
-        nbytes = storage.nbytes()
-        self._seen.add(key)
-        self.live += nbytes
-        self.peak = max(self.peak, self.live)
-
-        def free(key=key, nbytes=nbytes):
-            self._seen.discard(key)
-            self.live -= nbytes
-
-        weakref.finalize(storage, free)
-
-    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
-        out = func(*args, **(kwargs or {}))
-        for t in out if isinstance(out, (tuple, list)) else (out,):
-            if isinstance(t, torch.Tensor):
-                self._track(t)
-        return out
-
-
 def memory_child(case: str, size: int, batch: int, meta: bool) -> dict:
     """One tuned training step (forward, backward, optimiser; LaMa: its generator step) at
     ``size``/``batch``: peak RSS and the live-tensor peak. On ``meta``: no compute, tensor peak only."""
     model, loss = split_case(case)
     extra = [f"model.img_size={size}"] if "sensemapnet" in model else []
     cfg = model_cfg(model, loss, extra)
-    speed.apply_threads(cfg.trainer.threads)
+    speed.apply_threads(cfg.task.threads)
     device = torch.device("meta" if meta else "cpu")
     torch.manual_seed(0)
     module, _ = build_module(cfg)
@@ -252,7 +179,7 @@ def memory_child(case: str, size: int, batch: int, meta: bool) -> dict:
         x[:, 0, : size // 2] = 1.0
     y = (torch.rand(batch, 1, size, size) > 0.7).float().to(device)
     params = [p for p in module.parameters() if p.requires_grad]
-    opt = torch.optim.Adam(params, lr=1e-3, fused=bool(cfg.trainer.optimizer.fused) and not meta)
+    opt = torch.optim.Adam(params, lr=1e-3, fused=bool(cfg.optimizer.fused) and not meta)
     rss0 = peak_rss_mb()
     tracker = LiveTensors()
     with tracker:
@@ -302,8 +229,8 @@ def paper_hours(rate_640: float) -> float:
 def bench_case(case: str, root: Path, names: list[str], batch: int, batches: int, repeats: int,
                warm_fits: int, extra: list[str]) -> dict:
     model, loss = split_case(case)
-    tuned_cfg = model_cfg(model, loss, [f"trainer.batch_size={batch}", *extra])
-    plain_cfg = model_cfg(model, loss, [f"trainer.batch_size={batch}", *PLAIN, *extra])
+    tuned_cfg = model_cfg(model, loss, [f"datamodule.batch_size={batch}", *extra])
+    plain_cfg = model_cfg(model, loss, [f"datamodule.batch_size={batch}", *PLAIN, *extra])
     tuned = TrainPath(tuned_cfg, root, names, batch, batches, warm=1)
     plain = TrainPath(plain_cfg, root, names, batch, batches, warm=1)
     same = TrainPath(plain_cfg, root, names, batch, batches, warm=1, threads=tuned.threads)
@@ -343,18 +270,18 @@ def main() -> None:
         print(json.dumps(memory_child(case, int(size), int(b), bool(int(meta)))))
         return
     cases = [c for c in args.cases.split(",") if c]
-    batch = args.batch or int(model_cfg("sensemapnet", "mse", []).trainer.batch_size)
+    batch = args.batch or int(model_cfg("sensemapnet", "mse", []).datamodule.batch_size)
     out = Path(args.out)
     if args.memory_only:
         flat = json.loads(out.read_text()) if out.is_file() else {"hardware": cpu_summary()}
         flat.update(measure_memory(cases, batch, meta_640=True, timeout=900))
-        write_json(out, flat)
+        save(out, flat)
         print(f"wrote {out}")
         return
     batches, repeats, warm_fits = (1, 2, 0) if args.quick else (3, 4, 1)
     repeats = args.repeats or repeats
     load_start = os.getloadavg()
-    threads = speed.resolve_threads(model_cfg("sensemapnet", "mse", []).trainer.threads) or DEFAULT_THREADS
+    threads = speed.resolve_threads(model_cfg("sensemapnet", "mse", []).task.threads) or DEFAULT_THREADS
     peak = matmul_peak(threads)
     best_peak = max(peak.values())
     flat: dict[str, object] = {
@@ -380,10 +307,10 @@ def main() -> None:
                   f"load {os.getloadavg()[0]:.1f}, {time.perf_counter() - t0:.0f} s)", flush=True)
             flat.update(case_keys(case, r, best_peak))
             flat[f"seconds.{case}"] = round(time.perf_counter() - t0, 1)
-            write_json(out, flat)  # after every case: a long run stopped early keeps what it measured
+            save(out, flat)  # after every case: a long run stopped early keeps what it measured
     if args.memory:
         flat.update(measure_memory(cases, batch, meta_640=True, timeout=900))
-    write_json(out, flat)
+    save(out, flat)
     print(f"wrote {out}")
 
 
@@ -410,12 +337,8 @@ def case_keys(case: str, r: dict, best_peak: float) -> dict[str, object]:
     return flat
 
 
-def write_json(out: Path, flat: dict) -> None:
-    flat = {**flat, "load_avg_at_end": [round(v, 2) for v in os.getloadavg()]}
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp")
-    tmp.write_text(json.dumps(flat, indent=2, sort_keys=True) + "\n")
-    os.replace(tmp, out)
+def save(out: Path, flat: dict) -> None:
+    write_json(out, {**flat, "load_avg_at_end": [round(v, 2) for v in os.getloadavg()]}, indent=2)
 
 
 if __name__ == "__main__":

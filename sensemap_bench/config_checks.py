@@ -76,13 +76,13 @@ SIMULATING = ("train", "build_dataset", "stats", "explore", "evaluate")
 RULES: tuple[Rule, ...] = (
     Rule("seed", "an integer", _is_int),
     int_at_least("trainer.max_epochs", 1, tasks=TRAINING),
-    int_at_least("trainer.batch_size", 1, tasks=TRAINING),
-    int_at_least("trainer.num_workers", 0, tasks=TRAINING),
+    int_at_least("datamodule.batch_size", 1, tasks=TRAINING),
+    int_at_least("datamodule.num_workers", 0, tasks=TRAINING),
     int_at_least("trainer.accumulate_grad_batches", 1, tasks=TRAINING),
-    int_at_least("trainer.grid_every", 1, tasks=TRAINING),
-    int_at_least("trainer.grid_samples", 0, tasks=TRAINING),
+    int_at_least("callbacks.tracking.grid_every", 1, tasks=TRAINING),
+    int_at_least("callbacks.tracking.grid_samples", 0, tasks=TRAINING),
     int_at_least("trainer.log_every_n_steps", 1, tasks=TRAINING),
-    int_at_least("trainer.test.latency_reps", 0, tasks=TRAINING),
+    int_at_least("evaluation.test.latency_reps", 0, tasks=TRAINING),
     positive("world.meters_per_pixel", tasks=SIMULATING),
     int_at_least("world.pad_px", 0, tasks=SIMULATING),
     positive("world.robot.radius_m", tasks=SIMULATING),
@@ -108,10 +108,10 @@ RULES: tuple[Rule, ...] = (
     int_at_least("dataset.frame_px", 0, tasks=SIMULATING),
     int_at_least("dataset.workers", 0, tasks=SIMULATING),
     int_at_least("dataset.source.n_plans", 1, tasks=SIMULATING),
-    fraction("dataset.loader.val_fraction", low_open=False, high_open=True, tasks=TRAINING),
-    fraction("dataset.loader.gt_threshold", low_open=True, high_open=False, tasks=TRAINING),
+    fraction("datamodule.val_fraction", low_open=False, high_open=True, tasks=TRAINING),
+    fraction("datamodule.gt_threshold", low_open=True, high_open=False, tasks=TRAINING),
     Rule(
-        "dataset.loader.resize",
+        "datamodule.resize",
         "null or an integer >= 1",
         lambda v: _is_int(v) and v >= 1,
         nullable=True,
@@ -136,7 +136,12 @@ def _value(cfg: DictConfig, key: str) -> Any:
 
 
 def describe(value: Any) -> str:
-    return repr(value) if isinstance(value, str) else str(value)
+    """The value as the user typed it: a typed schema (``world/schema``) turns ``0`` into ``0.0``."""
+    if isinstance(value, str):
+        return repr(value)
+    if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
+        return str(int(value))
+    return str(value)
 
 
 def faults(cfg: DictConfig, rules: Iterable[Rule] = RULES) -> list[str]:

@@ -107,7 +107,7 @@ def fitted(tmp_path_factory):
         with initialize_config_dir(str(conf_dir()), version_base="1.3"):
             cfg = compose("config", ["model=sensemapnet", "loss=mse", *SMALL_MODELS["sensemapnet"],
                                      f"++dataset.root={data}", "pretrained=false", "trainer.max_epochs=1",
-                                     "trainer.batch_size=4", "trainer.grid_samples=0", "explorer=sensemap"])
+                                     "datamodule.batch_size=4", "callbacks.tracking.grid_samples=0", "explorer=sensemap"])
     finally:
         os.environ.pop("SENSEMAP_ROOT") if old is None else os.environ.__setitem__("SENSEMAP_ROOT", old)
     datamodule = build_datamodule(cfg)
@@ -121,7 +121,8 @@ def fitted(tmp_path_factory):
 def test_checkpoint_of_a_real_fit_describes_itself_and_loads_through_the_explorer(fitted, tmp_path):
     from omegaconf import OmegaConf
 
-    from sensemap_bench.tasks.explore import WorldSettings, build_explorer, resolve_predictor_source
+    from sensemap_bench.explore.predictor_choice import resolve_predictor_source
+    from sensemap_bench.tasks.explore import WorldSettings, build_explorer
     from sensemap_bench.train.checkpoints import export_weights
 
     cfg, best, module = fitted
@@ -146,14 +147,14 @@ def test_checkpoint_of_a_real_fit_describes_itself_and_loads_through_the_explore
         pred = load_predictor(**choice.source)
         assert pred.input_px == 32
         np.testing.assert_allclose(pred(x), want, atol=1e-4)
-        sensemap = build_explorer(explorer, WorldSettings(0.05, 2.0, 90, 16.0, 0.0, 16), predictor=pred)
+        sensemap = build_explorer(explorer, WorldSettings(0.05, 2.0, crop_half_px=16), predictor=pred)
         assert sensemap.predictor is pred and sensemap.crop_px == 32
 
 
 def test_a_checkpoint_of_another_input_size_or_loss_is_refused_by_name(fitted):
     from omegaconf import OmegaConf
 
-    from sensemap_bench.tasks.explore import resolve_predictor_source
+    from sensemap_bench.explore.predictor_choice import resolve_predictor_source
 
     cfg, best, _ = fitted
     explorer = OmegaConf.merge(cfg.explorer, {"predictor": {"checkpoint": str(best), "loss": "mse"}})

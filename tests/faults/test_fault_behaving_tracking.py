@@ -56,9 +56,9 @@ def test_evaluate_a_training_run_that_left_no_checkpoint(store, monkeypatch, cap
 
 #: backbone -> the overrides that make a training need it and only it
 NEEDS = {
-    backbones.VGG16: ["loss=mix", "trainer.test.lpips=false", "trainer.test.fid=false"],
-    backbones.ALEXNET: ["loss=mse", "trainer.test.lpips=true", "trainer.test.fid=false"],
-    backbones.FID_INCEPTION: ["loss=mse", "trainer.test.lpips=false", "trainer.test.fid=true"],
+    backbones.VGG16: ["loss=mix", "evaluation.test.lpips=false", "evaluation.test.fid=false"],
+    backbones.ALEXNET: ["loss=mse", "evaluation.test.lpips=true", "evaluation.test.fid=false"],
+    backbones.FID_INCEPTION: ["loss=mse", "evaluation.test.lpips=false", "evaluation.test.fid=true"],
 }
 
 
@@ -84,7 +84,7 @@ def test_corrupt_pretrained_weights(store, tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("TORCH_HOME", str(tmp_path / "torch"))
     dataset = make_tiny_dataset(tmp_path / "ds", n_train=4, n_test=2)
     args = ["task=train", "model=unet", "pretrained=true", f"++dataset.root={dataset}", *NEEDS[backbones.VGG16],
-            "trainer.batch_size=2"]
+            "datamodule.batch_size=2"]
     res = app_in_process(args, store, monkeypatch, capsys)
     run_id = job_failed(res, "ValueError", f"{bad}: cannot read as a torch state dict (UnpicklingError: ")
     assert one_line(res.stderr, f"{bad}: cannot read").endswith(f"(building loss) (traceback: artifact "
