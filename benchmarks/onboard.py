@@ -205,6 +205,7 @@ def bench_size(res: dict, name: str, model, size: int, calib, xq, yq, threads: i
     res.setdefault(f"quality_fp32{suffix}", {})[name] = {"ssim": round(q_ref[0], 5), "iou_unobserved": round(q_ref[1], 5),
                                                          "test_crops": len(xq)}
     res.setdefault("timing", {})[f"{name}{suffix or '_640'}"] = settings(t)
+    res.setdefault(f"speedup{suffix}_ref_kind", {})[name] = "torch.fp32_eager"  # every speedup's denominator
     print(f"  {name} {size}px: " + ", ".join(f"{v} {tv.median_ms:.0f} ms (cpu {tv.cpu_best_ms:.0f})"
                                              for v, tv in t.items()), flush=True)
 

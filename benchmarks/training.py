@@ -321,6 +321,8 @@ def case_keys(case: str, r: dict, best_peak: float) -> dict[str, object]:
         f"train_samples_per_s_fp32_eager.{case}": round(r["plain"], 3),
         f"train_speedup.{case}": round(r["tuned"] / r["plain"], 3),
         f"train_speedup_same_threads.{case}": round(r["tuned"] / r["same"], 3),
+        # the reference: the same Lightning fit, fp32, eager, foreach Adam, torch's default threads
+        f"train_speedup_ref_kind.{case}": "lightning_fit_fp32_eager",
         f"threads.{case}": {"tuned": r["threads"], "fp32_eager": r["plain_threads"]},
         f"precision.{case}": r["precision"],
         f"gflop_per_sample.{case}": round(r["flops_per_sample"] / 1e9, 3),

@@ -20,14 +20,18 @@ sys.path.insert(0, str(BENCH))
 
 from timing import Timing, in_fresh_process, interleaved, ratio, settings  # noqa: E402
 
-#: The benchmarks whose comparisons go through ``timing`` (training.py and onboard.py belong to
-#: issues 14 and 20; add them here once they do).
-CHECKED = ("models.py", "explore.py", "world.py", "dataset.py", "report.py")
+#: The benchmarks whose comparisons go through ``timing`` (all of them that compare).
+CHECKED = ("models.py", "explore.py", "world.py", "dataset.py", "report.py", "training.py", "onboard.py")
 #: Functions allowed to read a clock themselves: each times one whole job with no reference beside it.
 WALL_CLOCK_ONLY = {
     ("models.py", "main"): "bench_seconds / latency_seconds: how long the benchmark ran",
     ("explore.py", "bench_episodes"): "episodes per minute of the demo setting, no reference",
     ("report.py", "build"): "report_build_s, no reference",
+    ("training.py", "on_train_batch_start"): "Timer: the timed batches of each fit, one callback on every path",
+    ("training.py", "on_train_batch_end"): "Timer: the timed batches of each fit, one callback on every path",
+    ("training.py", "main"): "seconds.<case>: how long each case ran, no reference",
+    ("onboard.py", "variants"): "how long each variant took to prepare (export, calibration), no reference",
+    ("onboard.py", "main"): "bench_seconds / train_seconds: how long the benchmark ran",
 }
 CLOCKS = {"perf_counter", "perf_counter_ns", "thread_time", "process_time", "monotonic", "time"}
 
