@@ -31,12 +31,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from hydra import compose, initialize_config_dir  # noqa: E402
-from timing import in_fresh_process  # noqa: E402
+from hydra import compose, initialize_config_dir
+from timing import in_fresh_process
 
-from sensemap_bench.config import conf_dir  # noqa: E402
-from sensemap_bench.data.builder import build_dataset  # noqa: E402
-from sensemap_bench.hardware import cpu_summary  # noqa: E402
+from sensemap_bench.config import conf_dir
+from sensemap_bench.data.builder import build_dataset
+from sensemap_bench.hardware import cpu_summary
 
 PAPER_SAMPLES = 23049  # paper Sec. 5.1: 23,049 crops
 KTH_DIR = ROOT.parent / "shared" / "data" / "kth_floorplans"

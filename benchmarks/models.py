@@ -53,7 +53,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from timing import in_fresh_process, interleaved, ratio, settings  # noqa: E402
+from timing import in_fresh_process, interleaved, ratio, settings
 
 from sensemap_bench.hardware import cpu_summary
 from sensemap_bench.models import build_model

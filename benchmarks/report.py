@@ -23,9 +23,9 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 sys.path.insert(0, str(ROOT / "tests" / "report"))
 
-from timing import in_fresh_process  # noqa: E402
+from timing import in_fresh_process
 
-from sensemap_bench.hardware import cpu_summary  # noqa: E402
+from sensemap_bench.hardware import cpu_summary
 
 
 def build(uri: str, experiment: str, reports: str) -> dict:

@@ -52,21 +52,21 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-import lightning as L  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-from hydra import compose, initialize_config_dir  # noqa: E402
-from timing import interleaved, peak_rss_mb, settings, write_json  # noqa: E402
-from torch.utils.data import DataLoader  # noqa: E402
-from train_measures import LiveTensors, matmul_peak, step_flops  # noqa: E402
+import lightning as L
+import numpy as np
+import torch
+from hydra import compose, initialize_config_dir
+from timing import interleaved, peak_rss_mb, settings, write_json
+from torch.utils.data import DataLoader
+from train_measures import LiveTensors, matmul_peak, step_flops
 
-from sensemap_bench.config import conf_dir  # noqa: E402
-from sensemap_bench.data import layout  # noqa: E402
-from sensemap_bench.data.datamodule import SenseMapDataset  # noqa: E402
-from sensemap_bench.hardware import cpu_summary  # noqa: E402
-from sensemap_bench.tasks.train import build_module  # noqa: E402
-from sensemap_bench.train import speed  # noqa: E402
-from sensemap_bench.train.module import split_batch, unknown_mask  # noqa: E402
+from sensemap_bench.config import conf_dir
+from sensemap_bench.data import layout
+from sensemap_bench.data.datamodule import SenseMapDataset
+from sensemap_bench.hardware import cpu_summary
+from sensemap_bench.tasks.train import build_module
+from sensemap_bench.train import speed
+from sensemap_bench.train.module import split_batch, unknown_mask
 
 CASES = ("unet_mse", "unet_mix", "sensemapnet_mse", "sensemapnet_mix", "sensemapnet_large_mix", "lama_fourier_lama")
 #: each model's table loss (Tables 4-5: hybrid for the supervised models; LaMa its own protocol)

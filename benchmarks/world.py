@@ -33,13 +33,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from timing import in_fresh_process, interleaved, settings  # noqa: E402
+from timing import in_fresh_process, interleaved, settings
 
-from sensemap_bench.hardware import cpu_summary  # noqa: E402
-from sensemap_bench.world.lidar import Lidar  # noqa: E402
-from sensemap_bench.world.procedural import generate  # noqa: E402
-from sensemap_bench.world.raster import rasterize  # noqa: E402
-from sensemap_bench.world.types import Pose, new_observation_map  # noqa: E402
+from sensemap_bench.hardware import cpu_summary
+from sensemap_bench.world.lidar import Lidar
+from sensemap_bench.world.procedural import generate
+from sensemap_bench.world.raster import rasterize
+from sensemap_bench.world.types import Pose, new_observation_map
 
 NUMPY_STEP_PX = 0.25  # sample spacing of the numpy peer: 4 samples per cell, so it rarely skips one
 SCAN_REPEATS, SCAN_WARMUP = 3, 1

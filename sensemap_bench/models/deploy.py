@@ -22,7 +22,6 @@ whose message starts with the setting (``predictor.backend=onnxruntime: ...``).
 from __future__ import annotations
 
 import abc
-
 import contextlib
 import hashlib
 import logging

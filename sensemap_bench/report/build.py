@@ -30,8 +30,8 @@ from sensemap_bench.report.tables import (
     build_table,
     check_stats,
     exploration_notes,
-    predictor_notes,
     exploration_rule_notes,
+    predictor_notes,
 )
 
 log = logging.getLogger(__name__)

@@ -15,7 +15,6 @@ conservative one), a ratio of two means by the delta method.
 from __future__ import annotations
 
 import functools
-
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
