@@ -137,11 +137,11 @@ def bench_astar(res: dict, repeats: int, warmup: int) -> None:
     res["astar_compiled_ref_not_used"] = NOT_COMPARABLE
     for key, grid, a, b, with_heapq in (("astar_640", passable, s, g, True),
                                         ("astar_640_lattice", lat, s2, g2, False)):
-        fns = {"ours": lambda: astar(grid, a, b)}
+        fns = {"ours": lambda grid=grid, a=a, b=b: astar(grid, a, b)}
         if with_heapq:
-            fns["heapq"] = lambda: astar_ref(grid, a, b)
+            fns["heapq"] = lambda grid=grid, a=a, b=b: astar_ref(grid, a, b)
         if have_tcod:
-            fns["tcod"] = lambda: tcod_astar(grid, a, b)
+            fns["tcod"] = lambda grid=grid, a=a, b=b: tcod_astar(grid, a, b)
         t = interleaved(fns, repeats, warmup)
         length = t["ours"].last.length
         lengths = {"heapq": t["heapq"].last if with_heapq else None,

@@ -92,8 +92,7 @@ def _own_peak_mb() -> float:
     """This process's own peak RSS (``VmHWM``: the high-water mark of its current address space).
     Not ``ru_maxrss``: after fork + exec (a spawned interpreter) Linux carries the forking parent's
     peak into it, so a small child of a big parent would report the parent's size."""
-    with contextlib.suppress(OSError):  # no /proc (not Linux): fall back to ru_maxrss
-        with open("/proc/self/status") as f:
+    with contextlib.suppress(OSError), open("/proc/self/status") as f:  # no /proc (not Linux): ru_maxrss
             for line in f:
                 if line.startswith("VmHWM:"):
                     return int(line.split()[1]) / 1024.0

@@ -27,7 +27,7 @@ def step_flops(module, batch) -> float:
             rec = module.reconstruction(pred, y, mask)
             fake_logits, fake_feats = module.discriminator(pred)
             with torch.no_grad():
-                _, real_feats = module.discriminator(y)
+                _, _real_feats = module.discriminator(y)
             loss = rec["recon"] + fake_logits.mean() + sum(f.mean() for f in fake_feats)
             loss.backward()
             real_in = y.detach().requires_grad_(True)
@@ -45,7 +45,7 @@ def matmul_peak(threads: int, size: int = 1024, repeats: int = 5) -> dict[str, f
     """Best GFLOP/s of a square matmul in fp32 and bf16 on ``threads`` threads (the MFU denominator)."""
     torch.set_num_threads(threads)
     a = torch.randn(size, size)
-    fns = {str(dt).split(".")[-1]: (lambda x=a.to(dt): x @ x) for dt in (torch.float32, torch.bfloat16)}
+    fns = {str(dt).split(".")[-1]: (lambda x=a.to(dt): x @ x) for dt in (torch.float32, torch.bfloat16)}  # noqa: B008 - cast once, untimed
     t = interleaved(fns, repeats=repeats, warmup=1)
     torch.set_num_threads(DEFAULT_THREADS)
     return {k: 2 * size**3 / (v.best_ms / 1e3) / 1e9 for k, v in t.items()}

@@ -142,11 +142,11 @@ def main(argv=None) -> dict:
     median: dict[str, list[float]] = {"ours": [], "numpy": []}
     cpu: dict[str, list[float]] = {"ours": [], "numpy": []}
     for g, pose in poses:  # per pose: ours and the numpy peer interleaved, same repeats and warm-up
-        t = interleaved({"ours": lambda: lidar.update(obs_ours[id(g)], g, pose),
-                         "numpy": lambda: peer.update(obs_peer[id(g)], g, pose)},
+        t = interleaved({"ours": lambda g=g, pose=pose: lidar.update(obs_ours[id(g)], g, pose),
+                         "numpy": lambda g=g, pose=pose: peer.update(obs_peer[id(g)], g, pose)},
                         repeats=SCAN_REPEATS, warmup=SCAN_WARMUP)
-        for k in best:
-            best[k].append(t[k].best_ms)
+        for k, ks in best.items():
+            ks.append(t[k].best_ms)
             median[k].append(t[k].median_ms)
             cpu[k].append(t[k].cpu_best_ms)
     scan_settings = settings(t)
@@ -156,8 +156,9 @@ def main(argv=None) -> dict:
     o_ms, s_ms = [], []
     for i in idx:
         g, pose = poses[i]
-        t = interleaved({"oracle": lambda: visible_cells(g, pose.x, pose.y, lidar.range_px),
-                         "scan": lambda: lidar.scan(g, pose).to_full(g.shape) > 0}, repeats=1, warmup=0)
+        t = interleaved({"oracle": lambda g=g, pose=pose: visible_cells(g, pose.x, pose.y, lidar.range_px),
+                         "scan": lambda g=g, pose=pose: lidar.scan(g, pose).to_full(g.shape) > 0},
+                        repeats=1, warmup=0)
         o_ms.append(t["oracle"].best_ms)
         s_ms.append(t["scan"].best_ms)
         vis = t["oracle"].last

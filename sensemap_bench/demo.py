@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.dry_run:
             continue
         start = time.perf_counter()
-        result = subprocess.run(cmd)
+        result = subprocess.run(cmd, check=False)  # the exit code is reported below
         timings.append((title, time.perf_counter() - start))
         if result.returncode != 0:
             print(f"demo step failed ({title}), exit code {result.returncode}", file=sys.stderr)

@@ -245,9 +245,9 @@ def markdown(result: StatsResult, title: str, paper: Mapping[str, Any] | None = 
     for frame in sorted(t["frame"].unique()):
         label = "as stored" if frame == 0 else f"with a {frame}-pixel obstacle frame drawn around each observation"
         lines += [f"## Statistics {label}", ""]
-        for table in TITLES:
+        for table, heading in TITLES.items():
             sub = t[(t["frame"] == frame) & (t["table"] == table)]
-            lines += [f"### {TITLES[table]}", "",
+            lines += [f"### {heading}", "",
                       "| Category | Mean | Max | Min | Std | Var | Mean share | Paper mean share |",
                       "|---|---|---|---|---|---|---|---|"]
             for row in dict.fromkeys(sub["row"]):

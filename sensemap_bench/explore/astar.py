@@ -40,7 +40,7 @@ NO_PATH = Path(np.zeros((0, 2), dtype=np.int64), math.inf)
 
 def disk_kernel(radius_px: float) -> np.ndarray:
     """uint8 structuring element of the cells whose centre lies within ``radius_px`` of the centre cell."""
-    r = int(math.floor(max(radius_px, 0.0)))
+    r = math.floor(max(radius_px, 0.0))
     yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
     return ((yy * yy + xx * xx) <= radius_px * radius_px + 1e-9).astype(np.uint8)
 
@@ -326,7 +326,7 @@ def nearest_target(passable: np.ndarray, start: tuple[int, int], targets: np.nda
         raise ValueError(f"nearest_target: {len(targets)} targets but {len(a)} costs")
     mask = np.ascontiguousarray(passable, dtype=np.bool_).copy()
     mask[sr, sc] = True
-    H, W = mask.shape
+    W = mask.shape[1]
     flat = (targets[:, 0] + 1) * (W + 2) + targets[:, 1] + 1
     g, parent, pos = _search(mask, sr, sc, -1, -1, flat, a, float(b))
     settled = pos[flat] == -2

@@ -231,7 +231,7 @@ class FrontierExplorerBase:
         reach = reachable_region(passable, start)
         if banned is not None:
             reach &= ~banned[v.slices]
-        min_size = max(1, int(math.ceil(self.min_cluster_m / self.mpp)))
+        min_size = max(1, math.ceil(self.min_cluster_m / self.mpp))
         # Targets (reachable cell nearest each centroid) first, then one search for the distances
         # that decide: it stops at the cheapest cluster (exact), the others keep lower bounds.
         clusters = find_clusters(self.planning_map()[v.slices], free, uncertain, np.where(reach, 0.0, np.inf),

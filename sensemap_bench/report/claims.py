@@ -213,7 +213,7 @@ def ssim_better(q: _Lookup, claim_id: str, statement: str, paper: str, a: tuple[
             return Claim(claim_id, statement, paper, ours, rule + " and the parameter rule", None,
                          "no parameter count to judge the second part", n_text, ci, None, runs)
         ok, text = res
-        holds, rule, ours, reason = holds and ok, rule + " and " + text.split(":")[0], ours + "; " + text, reason
+        holds, rule, ours = holds and ok, rule + " and " + text.split(":")[0], ours + "; " + text
     return Claim(claim_id, statement, paper, ours, rule, holds, reason, n_text, ci, conclusive(ci, 0.0), runs)
 
 

@@ -56,8 +56,8 @@ def markdown_claims(report: Report) -> list[str]:
     lines += ["| " + " | ".join(md_escape(x) for x in claim_cells(c)) + " |" for c in report.claims]
     held = sum(c.holds is True for c in report.claims)
     failed = sum(c.holds is False for c in report.claims)
-    return lines + ["", f"*{held} hold, {failed} fail, {len(report.claims) - held - failed} not judged "
-                        "(claims.json has every figure, count and 95% interval).*", ""]
+    return lines + ["", (f"*{held} hold, {failed} fail, {len(report.claims) - held - failed} not judged "
+                         "(claims.json has every figure, count and 95% interval).*"), ""]
 
 
 def to_markdown(report: Report, image_dir: str = "figures") -> str:

@@ -99,7 +99,7 @@ def load(path: str | Path | None = None, tables: tuple[schema.TableSpec, ...] = 
     except yaml.YAMLError as exc:
         raise ValueError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(data, dict):
-        raise ValueError(f"{path}: expected a mapping of table ids at the top level")
+        raise ValueError(f"{path}: expected a mapping of table ids at the top level")  # noqa: TRY004 - bad file content: build.py catches ValueError
     for spec in tables:
         if not spec.has_paper or spec.id not in data:
             continue
@@ -112,7 +112,7 @@ def check_footnotes(path: Path, notes: Any, tables: tuple[schema.TableSpec, ...]
     if notes is None:
         return
     if not isinstance(notes, list):
-        raise ValueError(f"{path}: footnotes: expected a list of {{id, cells, text}}, got {type(notes).__name__}")
+        raise ValueError(f"{path}: footnotes: expected a list of {{id, cells, text}}, got {type(notes).__name__}")  # noqa: TRY004 - bad file content: build.py catches ValueError
     specs = {t.id: t for t in tables}
     for i, note in enumerate(notes):
         where = f"{path}: footnotes[{i}]"
@@ -128,14 +128,14 @@ def check_footnotes(path: Path, notes: Any, tables: tuple[schema.TableSpec, ...]
 
 def check_section(path: Path, spec: schema.TableSpec, section: Any) -> None:
     if not isinstance(section, dict):
-        raise ValueError(f"{path}: {spec.id}: expected a mapping of row ids, got {type(section).__name__}")
+        raise ValueError(f"{path}: {spec.id}: expected a mapping of row ids, got {type(section).__name__}")  # noqa: TRY004 - bad file content: build.py catches ValueError
     rows = {r.id for r in spec.rows}
     cols = {c.id for c in spec.columns}
     for row_id, cells in section.items():
         if row_id not in rows:
             raise ValueError(f"{path}: {spec.id}.{row_id}: unknown row; expected one of {sorted(rows)}")
         if not isinstance(cells, dict):
-            raise ValueError(f"{path}: {spec.id}.{row_id}: expected a mapping of column ids")
+            raise ValueError(f"{path}: {spec.id}.{row_id}: expected a mapping of column ids")  # noqa: TRY004 - bad file content: build.py catches ValueError
         for col_id, value in cells.items():
             if col_id not in cols:
                 raise ValueError(f"{path}: {spec.id}.{row_id}.{col_id}: unknown column; expected one of "

@@ -35,7 +35,7 @@ def free_cores(load: float | None = None, cores: int | None = None) -> int:
     """Cores not busy with other processes, by the 1-minute load average: in [1, cores]."""
     cores = cores or os.cpu_count() or 1
     load = os.getloadavg()[0] if load is None else load
-    return max(1, min(cores, cores - int(round(load))))
+    return max(1, min(cores, cores - int(round(load))))  # noqa: RUF046 - numpy<2 rounds to float
 
 
 def resolve_threads(value) -> int | None:

@@ -25,7 +25,7 @@ KINDS = ("office", "hospital", "apartment")
 
 
 def u(metres: float) -> int:
-    return int(round(metres / UNIT))
+    return int(round(metres / UNIT))  # noqa: RUF046 - numpy<2 scalars round to float
 
 
 @dataclass

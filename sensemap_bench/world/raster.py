@@ -80,7 +80,7 @@ def plan_to_grid(plan: FloorPlan, meters_per_pixel: float, pad_px: int) -> tuple
         occ = plan.occupancy
         res = float(plan.occupancy_resolution)
         scale = res / meters_per_pixel
-        tw, th = max(1, int(round(occ.shape[1] * scale))), max(1, int(round(occ.shape[0] * scale)))
+        tw, th = max(1, int(round(occ.shape[1] * scale))), max(1, int(round(occ.shape[0] * scale)))  # noqa: RUF046 - numpy<2
         if scale < 1:  # downsampling: a cell is free only if everything it covers is free
             frac = cv2.resize(occ.astype(np.float32), (tw, th), interpolation=cv2.INTER_AREA)
             body = (frac > 1e-6).astype(np.uint8)
