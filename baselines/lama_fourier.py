@@ -45,6 +45,8 @@ class FourierUnit(nn.Module):
         self.act = nn.ReLU(inplace=True)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Convolve in the frequency domain: rFFT of ``x``, a 1x1 conv over real and imaginary parts, inverse
+        FFT back to ``x``'s shape."""
         b, c, h, w = x.shape
         # rfft in fp32: bf16 FFTs are not supported on CPU and lose too much precision anyway.
         spec = torch.fft.rfftn(x.float(), dim=(-2, -1), norm="ortho")
@@ -79,6 +81,7 @@ class SpectralTransform(nn.Module):
         self.conv2 = nn.Conv2d(half, c_out, kernel_size=1, bias=False)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Reduce channels, apply the global Fourier unit with a residual, and project back."""
         x = self.conv1(x)
         return self.conv2(x + self.fu(x))
 
@@ -127,6 +130,7 @@ class FFCBNAct(nn.Module):
         self.act = nn.ReLU(inplace=True) if act else nn.Identity()
 
     def forward(self, x: Pair) -> Pair:
+        """Mix the (local, global) pair through the four local/global paths; returns the new pair."""
         x_l, x_g = x
         out_l = out_g = None
         if self.bn_l is not None:
@@ -163,6 +167,7 @@ class FFCResBlock(nn.Module):
         self.conv2 = FFCBNAct(dim, dim, 3, ratio, ratio, padding=1)
 
     def forward(self, x: Pair) -> Pair:
+        """Two FFC layers with a residual on each half of the (local, global) pair."""
         y_l, y_g = self.conv2(self.conv1(x))
         return x[0] + y_l, x[1] + y_g
 
@@ -207,6 +212,7 @@ class LamaFourier(MapPredictor):
         self.head = nn.Sequential(nn.ReflectionPad2d(3), nn.Conv2d(ngf, out_channels, 7))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Map a ``(B, C, H, W)`` observation to ``(B, 1, H, W)`` occupancy logits."""
         self.check_input(x)
         h: Pair = self.stem_conv((self.stem_pad(x), None))
         for down in self.downs:
@@ -248,6 +254,8 @@ class PatchDiscriminator(nn.Module):
         self.out = nn.Conv2d(nf, 1, k, 1, p)
 
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """Score a ``(B, C, H, W)`` map; returns patch logits and the per-layer features used by the feature-
+        matching loss."""
         if x.ndim != 4 or x.shape[1] != self.in_channels:
             raise ValueError(
                 f"PatchDiscriminator expects input B×{self.in_channels}×H×W, got {tuple(x.shape)}"

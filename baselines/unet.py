@@ -51,6 +51,7 @@ class UNet(MapPredictor):
         self.head = nn.Conv2d(widths[0], out_channels, kernel_size=1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Map a ``(B, C, H, W)`` observation to ``(B, 1, H, W)`` occupancy logits."""
         self.check_input(x)
         skips = []
         for i, enc in enumerate(self.encoders):

@@ -54,11 +54,14 @@ def measure(overrides: list[str], workers: int, out_dir: str) -> dict:
 
 
 def preset_samples(overrides: list[str]) -> int:
+    """Number of samples the dataset preset selected by ``overrides`` builds."""
     with initialize_config_dir(str(conf_dir()), version_base="1.3"):
         return int(compose("config", overrides=overrides).dataset.samples)
 
 
 def run(overrides: list[str], workers: int, tmp: Path, tag: str, res: dict) -> dict:
+    """Build the dataset for ``overrides`` in a fresh process with ``workers``; returns its timings and peak
+    memory, also stored in ``res`` under ``tag``."""
     r, mem = in_fresh_process(measure, overrides, workers, str(tmp / tag))
     res[f"samples_per_s_{tag}"] = round(r["samples"] / r["seconds"], 3)
     res[f"build_seconds_{tag}"] = round(r["seconds"], 1)
@@ -69,6 +72,7 @@ def run(overrides: list[str], workers: int, tmp: Path, tag: str, res: dict) -> d
 
 
 def main(argv: list[str] | None = None) -> dict:
+    """Run the dataset-build benchmark from the command line; returns the JSON record written."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small builds")
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))

@@ -124,6 +124,8 @@ def _tcod_version() -> str | None:
 
 
 def bench_astar(res: dict, repeats: int, warmup: int) -> None:
+    """Time our A* against the heapq and (if installed) tcod peers on a 640 px map; writes the timings and
+    ratios into ``res``."""
     world = fit_square("office", 0, 0, 640)
     passable = ~inflate(world.grid == 1, world.robot_radius_px)
     s, g = corner_cells(passable)
@@ -190,6 +192,8 @@ def choose(prob, free, unknown, dist) -> tuple:
 
 
 def bench_frontier(res: dict, repeats: int, warmup: int, python_ref: bool) -> None:
+    """Time frontier detection and clustering against its reference (and the pure-Python one when
+    ``python_ref``); writes into ``res``."""
     prob, free, unknown, dist = frontier_inputs()
     fns = {"ours": lambda: choose(prob, free, unknown, dist),
            "scipy": lambda: find_clusters_scipy(prob, free, unknown, dist, W_PROB, W_DIS, MPP)}
@@ -225,6 +229,7 @@ def bench_frontier(res: dict, repeats: int, warmup: int, python_ref: bool) -> No
 
 
 def bench_step(res: dict, max_steps: int) -> None:
+    """Time one explorer step (observe + plan) over up to ``max_steps`` steps; writes into ``res``."""
     world = fit_square("office", 0, 3, 640)
     ex = SenseMapExplorer(GroundTruthPredictor(world.grid), crop_px=640)
     start = world.sample_start(np.random.default_rng(2))
@@ -274,6 +279,8 @@ def demo_predictor():
 
 
 def bench_episodes(res: dict, n: int, max_steps: int = 20000) -> None:
+    """Time ``n`` whole demo episodes of at most ``max_steps`` steps with the demo predictor; writes into
+    ``res``."""
     pred, which = demo_predictor()
     res["demo_model"] = which
     plans = [generate(k, 0, i) for i, k in enumerate(["office", "apartment", "hospital", "apartment"])][:n]
@@ -322,6 +329,7 @@ def demo_episode(max_steps: int | None = None) -> dict:
 
 
 def bench_memory(res: dict, max_steps: int | None) -> None:
+    """Peak memory of one demo episode, measured in a fresh process; writes into ``res``."""
     info, mem = in_fresh_process(demo_episode, max_steps)
     res["memory_mb.episode_demo_largest"] = mem["peak_rss_mb"]
     res["memory_mb.episode_demo_largest_start"] = mem["start_rss_mb"]
@@ -330,6 +338,7 @@ def bench_memory(res: dict, max_steps: int | None) -> None:
 
 
 def main(argv: list[str] | None = None) -> dict:
+    """Run the exploration benchmark from the command line; returns the JSON record written."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats, 30-step step run, 1 demo episode of at most 150 steps, memory episode capped at 100 steps")
     ap.add_argument("--out", type=Path, default=ROOT / "reports" / "bench" / "explore.json")

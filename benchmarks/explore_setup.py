@@ -42,6 +42,8 @@ def corner_cells(passable: np.ndarray) -> tuple[tuple[int, int], tuple[int, int]
 
 
 def lattice_office(n: int = 640) -> np.ndarray:
+    """An ``n`` x ``n`` grid of rooms and doors in a regular lattice: a worst case for A* with many equal-
+    cost paths."""
     g = np.zeros((n, n), np.uint8)
     g[0, :] = g[-1, :] = g[:, 0] = g[:, -1] = 1
     for k in range(40, n, 80):
@@ -76,8 +78,10 @@ class SensedOnly:
         self.inner = inner
 
     def set_origin(self, r0, c0):
+        """Forward the crop origin to the wrapped predictor."""
         self.inner.set_origin(r0, c0)
 
     def __call__(self, onehot):
+        """The wrapped prediction, with 0.5 (no information) wherever channel 1 of the one-hot crop is set."""
         p = self.inner(onehot)
         return np.where(onehot[1] > 0, 0.5, p).astype(np.float32)

@@ -68,12 +68,15 @@ BF16_MIN_CORR = 0.99
 
 
 def observation(size: int, seed: int = 0) -> torch.Tensor:
+    """A seeded random one-hot ``(1, 3, size, size)`` observation (free, occupied, unknown channels)."""
     g = torch.Generator().manual_seed(seed)
     labels = torch.randint(0, 3, (1, size, size), generator=g)
     return torch.nn.functional.one_hot(labels, 3).permute(0, 3, 1, 2).float()
 
 
 def gflops(name: str, size: int) -> float:
+    """Forward-pass GFLOPs of model ``name`` at ``size`` x ``size``, counted on the meta device (no weights
+    allocated)."""
     with torch.device("meta"):
         model = build_model(OmegaConf.load(ROOT / "conf" / "model" / f"{name}.yaml")).eval()
         x = torch.zeros(1, 3, size, size)
@@ -132,6 +135,8 @@ def inference_memory(name: str | None, size: int, bf16: bool) -> dict:
 
 
 def agreement(ref: torch.Tensor, low: torch.Tensor) -> dict[str, float]:
+    """How close the low-precision logits ``low`` are to the fp32 reference ``ref``: RMS error relative
+    to the reference's spread, correlation, and the largest probability difference."""
     centred = ref - ref.mean()
     return {
         "rel_rms": float((low - ref).norm() / centred.norm()),
@@ -141,6 +146,7 @@ def agreement(ref: torch.Tensor, low: torch.Tensor) -> dict[str, float]:
 
 
 def main(argv: list[str] | None = None) -> dict[str, float | str | bool]:
+    """Run the model speed/size benchmark from the command line; returns the JSON record written."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="256×256 only, 2 repeats, fp32 memory only")
     ap.add_argument("--out", type=Path, default=ROOT / "reports" / "bench" / "models.json")

@@ -72,6 +72,7 @@ log = logging.getLogger("onboard")
 
 
 def compose(overrides: list[str]):
+    """Compose the project config with ``overrides`` (Hydra, no working-directory change)."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
 
@@ -140,6 +141,7 @@ def quick_train(model: torch.nn.Module, x: np.ndarray, y: np.ndarray, steps: int
 
 
 def upscale(a: np.ndarray, size: int) -> np.ndarray:
+    """Nearest-neighbour upscale of a square map ``a`` to ``size`` (an integer multiple of its side)."""
     k = size // a.shape[-1]
     return np.repeat(np.repeat(a, k, axis=-2), k, axis=-1)
 
@@ -182,6 +184,9 @@ def quality(fn, x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
 
 def bench_size(res: dict, name: str, model, size: int, calib, xq, yq, threads: int, repeats: int,
                warmup: int, suffix: str, skipped: list[str]) -> None:
+    """Time every deployment variant of ``model`` at one input ``size`` and check its accuracy on
+    ``xq``/``yq``; writes into ``res`` (keys end in ``suffix``), variants that cannot run go to
+    ``skipped``."""
     fns = variants(model, size, calib, threads, skipped)
     probe = np.ascontiguousarray(xq[:1])
     for v, fn in fns.items():
@@ -231,6 +236,8 @@ def step_ms_640(steps: int, side: int = BIG_PX) -> float:
 
 
 def table6_hours(res: dict, model: str, step_ms: float, paper_steps: int) -> None:
+    """Project ``model``'s Table 6 episode time on this machine from its per-step latency ``step_ms`` and the
+    paper's ``paper_steps``; writes into ``res``."""
     lat, ssim_d = res["latency_ms"][model], res["ssim_delta"][model]
     out, chosen = {}, {}
     for backend, by_prec in lat.items():
@@ -256,6 +263,8 @@ GRID = [(64, 1), (64, 4), (128, 1), (64, 2), (64, 8), (128, 4)]  # most telling 
 
 def predict_every_study(model, res: dict, settings_: DeploySettings, calib: np.ndarray, episodes: int,
                         max_time_s: float, out: Path, grid: list[tuple[int, int]] = GRID) -> None:
+    """Exploration episodes that predict every k steps for each (k, crop) in ``grid``: how prediction
+    frequency trades time for coverage; writes into ``res`` and ``out``."""
     from sensemap_bench.explore.episode import EpisodeSettings, run_episode
     from sensemap_bench.explore.predictor import ModelPredictor
     from sensemap_bench.explore.sensemap_explorer import SenseMapExplorer
@@ -302,6 +311,7 @@ def predict_every_study(model, res: dict, settings_: DeploySettings, calib: np.n
 
 
 def main(argv: list[str] | None = None) -> dict:
+    """Run the on-board deployment benchmark from the command line; returns the JSON record written."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="few repeats, few test crops, 1 explore episode")
     ap.add_argument("--models", nargs="+", default=["sensemapnet"], choices=["sensemapnet", "sensemapnet_large"])

@@ -40,6 +40,7 @@ def build(uri: str, experiment: str, reports: str) -> dict:
 
 
 def main(argv: list[str] | None = None) -> dict:
+    """Run the report-build benchmark from the command line; returns the JSON record written."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "reports" / "bench" / "report.json"))
     args = ap.parse_args(argv)

@@ -79,11 +79,13 @@ DEMO_CROP, DEMO_SIZE = 128, 64  # experiment=demo: 128-px crops, loader.resize 6
 
 
 def split_case(case: str) -> tuple[str, str]:
+    """Split a case name such as ``sensemapnet_mix`` into (model, loss)."""
     model, loss = case.rsplit("_", 1)
     return model, loss
 
 
 def model_cfg(model: str, loss: str, extra: list[str]):
+    """The composed demo config for ``model`` trained with ``loss``, plus ``extra`` overrides."""
     overrides = ["experiment=demo", f"model={model}", "pretrained=false", *extra]
     if loss != "lama":
         overrides.append(f"loss={loss}")
@@ -116,10 +118,12 @@ class Timer(L.Callback):
         self.warmup, self.t0, self.t1, self.batches = warmup, None, None, 0
 
     def on_train_batch_start(self, trainer, pl_module, batch, batch_idx):
+        """Start the clock once the warm-up batches are done."""
         if batch_idx == self.warmup:
             self.t0 = time.perf_counter()
 
     def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx):
+        """Record the batch time after warm-up."""
         if batch_idx >= self.warmup:
             self.t1 = time.perf_counter()
             self.batches += 1
@@ -146,6 +150,7 @@ class TrainPath:
         self.rates: list[float] = []
 
     def __call__(self) -> float:
+        """One timed pass over the training step path; returns its wall time in seconds."""
         torch.set_num_threads(self.threads)
         timer = Timer(self.warm)
         trainer = L.Trainer(
@@ -198,6 +203,8 @@ def memory_child(case: str, size: int, batch: int, meta: bool) -> dict:
 
 
 def measure_memory(cases: list[str], batch: int, meta_640: bool, timeout: int) -> dict[str, object]:
+    """Peak training memory of each case at ``batch`` (and at 640 px on the meta device when ``meta_640``),
+    each in a fresh process stopped after ``timeout`` s."""
     out: dict[str, object] = {}
     for case in cases:
         for size in (DEMO_SIZE, PAPER["size"]):
@@ -223,11 +230,13 @@ def measure_memory(cases: list[str], batch: int, meta_640: bool, timeout: int) -
 
 # ---- main -----------------------------------------------------------------------------------------
 def paper_hours(rate_640: float) -> float:
+    """Hours the paper's training schedule would take at ``rate_640`` samples/s at 640 px."""
     return PAPER["epochs"] * PAPER["samples"] * PAPER["train_share"] / rate_640 / 3600.0
 
 
 def bench_case(case: str, root: Path, names: list[str], batch: int, batches: int, repeats: int,
                warm_fits: int, extra: list[str]) -> dict:
+    """Time one case's training steps and fits on the dataset at ``root``; returns its timings."""
     model, loss = split_case(case)
     tuned_cfg = model_cfg(model, loss, [f"datamodule.batch_size={batch}", *extra])
     plain_cfg = model_cfg(model, loss, [f"datamodule.batch_size={batch}", *PLAIN, *extra])
@@ -247,6 +256,7 @@ def bench_case(case: str, root: Path, names: list[str], batch: int, batches: int
 
 
 def main() -> None:
+    """Run the training benchmark from the command line and write its JSON."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true",
                     help="2 interleaved fits per path of 1 untimed + 1 timed batch (else 1 warm-up + 4 fits of 1 + 3)")
@@ -315,6 +325,8 @@ def main() -> None:
 
 
 def case_keys(case: str, r: dict, best_peak: float) -> dict[str, object]:
+    """Flatten one case's results ``r`` into the JSON keys the issue names; memory is reported relative to
+    ``best_peak``."""
     model, loss = split_case(case)
     flat: dict[str, object] = {
         f"train_samples_per_s.{case}": round(r["tuned"], 3),
@@ -340,6 +352,7 @@ def case_keys(case: str, r: dict, best_peak: float) -> dict[str, object]:
 
 
 def save(out: Path, flat: dict) -> None:
+    """Write the flat result JSON with the load average at the end of the run."""
     write_json(out, {**flat, "load_avg_at_end": [round(v, 2) for v in os.getloadavg()]}, indent=2)
 
 

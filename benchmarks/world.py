@@ -54,6 +54,7 @@ def _oracle():
 
 
 def maps(n: int, size: int = 1280, seed: int = 0):
+    """``n`` seeded procedural maps rasterised at ``size`` px."""
     out = []
     kinds = ["office", "hospital"]
     for i in range(n):
@@ -69,6 +70,7 @@ def maps(n: int, size: int = 1280, seed: int = 0):
 
 
 def cases(n_maps: int, poses_per_map: int) -> list[tuple[np.ndarray, Pose]]:
+    """``poses_per_map`` seeded free poses on each of ``n_maps`` maps, as (grid, pose) pairs."""
     rng = np.random.default_rng(0)
     out = []
     for g, sm in maps(n_maps):
@@ -107,6 +109,7 @@ class NumpyRayMarch:
         return free, flat[beam, first[beam]]
 
     def update(self, obs: np.ndarray, grid: np.ndarray, pose: Pose) -> None:
+        """Mark the cells this scan sees in ``obs`` (the numpy peer of ``Lidar.update``)."""
         free, hit = self.seen(grid, pose)
         flat = obs.ravel()
         flat[free] = np.where(flat[free] == 1.0, 1.0, 0.0)  # repeated indices write the same value
@@ -124,6 +127,7 @@ def scan_all_poses(n_maps: int, poses_per_map: int) -> int:
 
 
 def main(argv=None) -> dict:
+    """Run the world/LiDAR benchmark from the command line; returns the JSON record written."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", default=str(ROOT / "reports" / "bench" / "world.json"))

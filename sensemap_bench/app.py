@@ -40,4 +40,5 @@ register_resolvers()
 
 @hydra.main(version_base="1.3", config_path=str(conf_dir()), config_name="config")
 def main(cfg: DictConfig):
+    """Hydra entry point: run the task the composed config selects and return its result."""
     return run_task(cfg)

@@ -46,18 +46,22 @@ def _is_num(v: Any) -> bool:
 
 
 def int_at_least(key: str, low: int, **kw) -> Rule:
+    """Rule: ``key`` must be an integer >= ``low``."""
     return Rule(key, f"an integer >= {low}", lambda v: _is_int(v) and v >= low, **kw)
 
 
 def positive(key: str, **kw) -> Rule:
+    """Rule: ``key`` must be a number > 0."""
     return Rule(key, "a number > 0", lambda v: _is_num(v) and v > 0, **kw)
 
 
 def non_negative(key: str, **kw) -> Rule:
+    """Rule: ``key`` must be a number >= 0."""
     return Rule(key, "a number >= 0", lambda v: _is_num(v) and v >= 0, **kw)
 
 
 def fraction(key: str, low_open: bool, high_open: bool, **kw) -> Rule:
+    """Rule: ``key`` must lie in [0, 1], each end open or closed as the flags say."""
     lo, hi = "(" if low_open else "[", ")" if high_open else "]"
 
     def ok(v: Any) -> bool:

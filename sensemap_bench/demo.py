@@ -32,6 +32,8 @@ STEPS: list[tuple[str, list[str]]] = [
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the CPU demo's steps in order, printing each step's time; returns the exit code of the first
+    failing step (0 if all pass)."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--dry-run", action="store_true", help="print the commands, run nothing")
     parser.add_argument("extra", nargs="*", help="overrides appended to every step")

@@ -69,6 +69,7 @@ class Bf16Probe:
 
     @property
     def speedup(self) -> float:
+        """fp32 time over bf16 time: above 1 means bf16 is faster here."""
         return self.fp32_ms / self.bf16_ms
 
     @property

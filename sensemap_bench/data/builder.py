@@ -74,6 +74,7 @@ class BuildReport:
 
     @property
     def samples_per_s(self) -> float:
+        """Build throughput; NaN when no time was measured."""
         return self.samples / self.seconds if self.seconds > 0 else float("nan")
 
 
@@ -119,6 +120,7 @@ def check_report_splits(report: BuildReport, cfg: DictConfig) -> None:
 
 
 def shard_name(job: MapJob) -> str:
+    """File stem of a map job's shard: its index, zero-padded so shards sort in job order, and its key."""
     return f"{job.index:06d}-{job.key}"
 
 

@@ -173,6 +173,7 @@ class SenseMapDataModule(LightningDataModule):
         self.test_set: SenseMapDataset | None = None
 
     def setup(self, stage: str | None = None) -> None:
+        """Open the train/val/test splits once; later calls are no-ops."""
         if self.train_set is not None:
             return
         index = layout.load_index(self.root, verify=self.validate)
@@ -216,14 +217,17 @@ class SenseMapDataModule(LightningDataModule):
         )
 
     def train_dataloader(self) -> DataLoader:
+        """Shuffled, seeded loader over the train split."""
         self.setup()
         return self._loader(self.train_set, shuffle=True, salt=1)
 
     def val_dataloader(self) -> DataLoader:
+        """Loader over the val split, in manifest order."""
         self.setup()
         return self._loader(self.val_set, shuffle=False, salt=2)
 
     def test_dataloader(self) -> DataLoader:
+        """Loader over the test split, in manifest order."""
         self.setup()
         return self._loader(self.test_set, shuffle=False, salt=3)
 

@@ -157,6 +157,8 @@ def input_px_of(cfg: DictConfig | Mapping[str, Any]) -> int:
 
 
 def spec_hash(spec: Mapping[str, Any]) -> str:
+    """Hex digest of a dataset spec as canonical JSON: equal specs give equal hashes whatever their key
+    order."""
     text = json.dumps(spec, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:HASH_LEN]
 

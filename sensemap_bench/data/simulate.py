@@ -64,6 +64,7 @@ class SimSettings:
 
     @property
     def robot_radius_px(self) -> float:
+        """Robot radius in pixels of the simulation grid."""
         return self.robot_radius_m / self.meters_per_pixel
 
     @property
@@ -73,6 +74,7 @@ class SimSettings:
 
     @classmethod
     def from_cfg(cls, cfg: DictConfig) -> SimSettings:
+        """Settings from the composed config's ``dataset`` and ``world`` groups."""
         d, w = cfg.dataset, cfg.world
         plain = lambda node: OmegaConf.to_container(node, resolve=True) if node is not None else {}
         return cls(
@@ -113,6 +115,7 @@ class MapJob:
         return f"{safe[:60]}-{digest}"
 
     def bookkeeping(self) -> MapJob:
+        """This job without its floor plan: small enough to log and send between processes."""
         return replace(self, plan=None)
 
 
@@ -180,6 +183,8 @@ def coverage_of(obs_img: np.ndarray, gt_img: np.ndarray) -> float:
 
 
 def map_seed(settings: SimSettings, job: MapJob, start: int) -> np.random.SeedSequence:
+    """Seed for one start on one map, from the dataset seed and the map's source/id: independent of job order
+    and worker count."""
     return np.random.SeedSequence([settings.seed, zlib.crc32(f"{job.source}/{job.map_id}".encode()), start])
 
 

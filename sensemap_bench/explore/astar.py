@@ -32,6 +32,7 @@ class Path:
 
     @property
     def found(self) -> bool:
+        """Whether a path to the goal exists."""
         return len(self.cells) > 0
 
 
@@ -267,6 +268,8 @@ class DistanceField:
     start: tuple[int, int]
 
     def path_to(self, goal: tuple[int, int]) -> Path:
+        """Path from the field's source to ``goal`` (row, col) by following parents; empty if ``goal`` is
+        unreachable."""
         r, c = int(goal[0]), int(goal[1])
         d = float(self.dist[r, c])
         if not math.isfinite(d):

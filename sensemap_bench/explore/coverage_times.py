@@ -86,4 +86,5 @@ def aggregate_times(rows: list[dict], keys: tuple[str, ...]) -> dict[str, float]
 
 
 def time_keys(levels: tuple[float, ...] = LEVELS) -> tuple[str, ...]:
+    """Metric names of the time-to-coverage levels, simulated time first, then with compute time."""
     return tuple(level_key(lv, c) for c in ("sim", "compute") for lv in levels)

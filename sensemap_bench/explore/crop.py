@@ -57,13 +57,16 @@ class Bounds:
 
     @property
     def slices(self) -> tuple[slice, slice]:
+        """Row and column slices of this box, to index a grid."""
         return slice(self.r0, self.r1), slice(self.c0, self.c1)
 
     @property
     def empty(self) -> bool:
+        """Whether the box covers no cell."""
         return self.r0 >= self.r1 or self.c0 >= self.c1
 
     def union(self, other: Bounds | None) -> Bounds:
+        """Smallest box covering this one and ``other`` (an empty or missing box adds nothing)."""
         if other is None or other.empty:
             return self
         if self.empty:
@@ -77,10 +80,12 @@ class Bounds:
 
     @classmethod
     def of_cell(cls, cell: tuple[int, int]) -> Bounds:
+        """The one-cell box at ``cell`` (row, col)."""
         return cls(cell[0], cell[0] + 1, cell[1], cell[1] + 1)
 
     @classmethod
     def of_slices(cls, sl: tuple[slice, slice]) -> Bounds:
+        """The box of a (rows, cols) pair of slices."""
         return cls(sl[0].start, sl[0].stop, sl[1].start, sl[1].stop)
 
     @classmethod

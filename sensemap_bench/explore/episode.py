@@ -70,6 +70,7 @@ class EpisodeSettings:
 
     @property
     def motion(self) -> MotionModel:
+        """The robot's motion model from its linear and angular speeds."""
         return MotionModel(self.linear_speed_mps, self.angular_speed_rps)
 
 
@@ -128,6 +129,7 @@ class EpisodeResult:
 
     @property
     def time_with_compute_s(self) -> float:
+        """Simulated time plus the measured compute time of planning and prediction."""
         return self.sim_time_s + self.compute_s
 
     def coverage_figures(self) -> dict:

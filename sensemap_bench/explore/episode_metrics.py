@@ -52,6 +52,7 @@ def coverage_on_grid(times: np.ndarray, coverage: np.ndarray, grid_s: np.ndarray
 
 
 def time_grid(max_time_s: float, dt_s: float) -> np.ndarray:
+    """Sample times 0, dt, ..., up to and including ``max_time_s``, for coverage curves."""
     return np.arange(0.0, max_time_s + 0.5 * dt_s, dt_s)
 
 

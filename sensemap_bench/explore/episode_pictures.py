@@ -27,6 +27,7 @@ def onehot_bgr(m: np.ndarray) -> np.ndarray:
 
 
 def prob_bgr(p: np.ndarray) -> np.ndarray:
+    """Occupancy probabilities ``p`` as a BGR image: free white, occupied black."""
     g = np.clip(255.0 * (1.0 - p), 0, 255).astype(np.uint8)
     return cv2.cvtColor(g, cv2.COLOR_GRAY2BGR)
 
@@ -66,6 +67,8 @@ def final_maps_image(maps: dict, trajectory: np.ndarray | None = None, max_side:
 
 
 def save_final_maps(path: str | Path, maps: dict, trajectory: np.ndarray | None = None) -> Path:
+    """Save the episode's final ``maps`` side by side (with the ``trajectory`` drawn, if given) as one PNG;
+    returns its path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     if not cv2.imwrite(str(path), final_maps_image(maps, trajectory)):

@@ -178,6 +178,7 @@ class FrontierExplorerBase:
         return self.obs == 0.0
 
     def prediction_map(self) -> np.ndarray | None:
+        """The last predicted map, for pictures; None for an explorer that does not predict."""
         return None
 
     # ------------------------------------------------------------------ shared machinery

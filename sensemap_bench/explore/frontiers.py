@@ -75,10 +75,12 @@ class Clusters:
 
     @property
     def n(self) -> int:
+        """Number of frontier clusters."""
         return len(self.size)
 
     @property
     def reachable(self) -> np.ndarray:
+        """Mask of the clusters the robot can reach (finite path distance)."""
         return np.isfinite(self.dist)
 
 

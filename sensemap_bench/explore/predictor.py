@@ -40,6 +40,8 @@ class ModelPredictor:
         self.device = device
 
     def __call__(self, onehot: np.ndarray) -> np.ndarray:
+        """Predict the occupancy probability of a ``(3, H, W)`` one-hot crop; returns ``(H, W)`` floats in
+        [0, 1]."""
         if onehot.ndim != 3 or onehot.shape[0] != 3:
             raise ValueError(f"ModelPredictor: expected a (3, H, W) one-hot crop, got {onehot.shape}")
         side = onehot.shape[1:]

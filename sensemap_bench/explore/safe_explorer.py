@@ -34,16 +34,20 @@ class SafeSenseMapExplorer(SenseMapExplorer):
         self._from_classic: Target | None = None
 
     def reset(self, shape, meters_per_pixel, robot_radius_px, margin_px: float = 1.0) -> None:
+        """Reset both the predicting and the classic explorer for a new episode."""
         super().reset(shape, meters_per_pixel, robot_radius_px, margin_px)
         self.classic.reset(shape, meters_per_pixel, robot_radius_px, margin_px)
         self._from_classic = None
         self.stats.extra.update(fallback_plans=0, fallback_targets=0)
 
     def observe(self, obs, pose: Pose, step: int, changed: Bounds | None = None) -> None:
+        """Feed the new observation to both explorers."""
         super().observe(obs, pose, step, changed)
         self.classic.observe(obs, pose, step, changed)
 
     def plan(self, pose: Pose, banned=None) -> PlanOutcome:
+        """Plan on the predicted map, falling back to the classic explorer's target when the predicted plan
+        fails."""
         outcome = super().plan(pose, banned)
         self._from_classic = None
         if outcome.target is not None:
@@ -62,6 +66,7 @@ class SafeSenseMapExplorer(SenseMapExplorer):
                            outcome.seconds + fallback.seconds)
 
     def target_valid(self, target: Target, pose: Pose, remaining) -> bool:
+        """Whether the current target is still worth pursuing, judged by the explorer that chose it."""
         if target is self._from_classic:
             before = self.classic.stats.planning_s
             ok = self.classic.target_valid(target, pose, remaining)

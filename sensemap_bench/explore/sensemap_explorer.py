@@ -72,11 +72,14 @@ class SenseMapExplorer(FrontierExplorerBase):
         self.observed_override = bool(observed_override)
 
     def reset(self, shape, meters_per_pixel, robot_radius_px, margin_px: float = 1.0) -> None:
+        """Reset for a new episode, clearing the fused prediction map."""
         super().reset(shape, meters_per_pixel, robot_radius_px, margin_px)
         self.prob = np.full(self.shape, UNKNOWN, dtype=np.float32)
         self.last_prediction = np.full(self.shape, UNKNOWN, dtype=np.float32)
 
     def observe(self, obs: np.ndarray, pose: Pose, step: int, changed: Bounds | None = None) -> None:
+        """Update the observation and, when due, predict around the robot and fuse the prediction into the
+        planning map."""
         super().observe(obs, pose, step, changed)
         # Seen cells can differ from M_PROB only where this scan wrote or this fusion blended (all
         # others were reset after earlier steps): the reset is done there, over the whole map if unknown.
@@ -115,20 +118,25 @@ class SenseMapExplorer(FrontierExplorerBase):
         return box
 
     def planning_map(self) -> np.ndarray:
+        """The fused occupancy probability map the planner works on."""
         return self.prob
 
     def classify(self, m: np.ndarray):
+        """Split probability map ``m`` into free and occupied masks by the threshold ``tau``."""
         free = m < self.tau
         obstacle = m > self.nu
         return free, ~(free | obstacle), obstacle
 
     def score_terms(self, clusters: Clusters) -> tuple[np.ndarray, float]:
+        """Per-cluster Eq. 7 terms (uncertainty and distance weights) for ``clusters``."""
         return eq7_terms(clusters.uncertainty, self.w_prob, self.w_dis, self.mpp)
 
     def reconstruction(self) -> np.ndarray:
+        """The predicted map binarised at ``binarize_at``: True where free."""
         return self.prob < self.binarize_at
 
     def prediction_map(self) -> np.ndarray:
+        """The last prediction, for pictures."""
         return self.last_prediction
 
 
@@ -152,9 +160,12 @@ class GroundTruthPredictor:
         self.origin = (0, 0)
 
     def set_origin(self, r0: int, c0: int) -> None:
+        """Top-left (row, col) of the next crop in the full map."""
         self.origin = (int(r0), int(c0))
 
     def __call__(self, onehot: np.ndarray) -> np.ndarray:
+        """The ground-truth map under the crop at the current origin: an oracle predictor for upper bounds
+        and tests."""
         side = onehot.shape[-1]
         r0, c0 = self.origin
         out = np.ones((side, side), dtype=np.float32)

@@ -80,6 +80,7 @@ class MapMetrics:
         return backbones.weights_tag(self.pretrained)
 
     def to(self, device: str | torch.device) -> MapMetrics:
+        """Move the metric networks to ``device``; returns self."""
         self.device = torch.device(device)
         for m in (self.lpips, self.fid):
             if m is not None:
@@ -87,6 +88,7 @@ class MapMetrics:
         return self
 
     def reset(self) -> None:
+        """Clear the accumulated counts and scores."""
         self._n = 0
         self._batches = 0
         self._ssim_sum = 0.0
@@ -100,6 +102,8 @@ class MapMetrics:
 
     @torch.no_grad()
     def update(self, pred: torch.Tensor, target: torch.Tensor, observation: torch.Tensor) -> None:
+        """Accumulate the scores of a batch of predictions ``pred`` against ``target``; ``observation`` marks
+        what was already seen."""
         pred = pred.detach().float().to(self.device)
         target = target.detach().to(self.device).float()
         # one check naming the batch before any score: a NaN map fails, it never averages in
@@ -123,6 +127,7 @@ class MapMetrics:
         self._n += pred.shape[0]
 
     def compute(self) -> dict[str, float]:
+        """The accumulated metrics by name; raises if nothing was accumulated."""
         if self._n == 0:
             raise ValueError("MapMetrics: compute() called before any update()")
         out: dict[str, float] = {

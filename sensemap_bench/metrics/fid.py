@@ -89,9 +89,11 @@ class FIDMetric(nn.Module):
 
     @property
     def weights_tag(self) -> str:
+        """Which Inception weights this FID uses (pretrained or seeded random), for run tags."""
         return backbones.weights_tag(self.pretrained)
 
     def train(self, mode: bool = True) -> FIDMetric:  # Inception's BatchNorms must stay in eval mode
+        """Keep the metric in eval mode whatever ``mode`` says; returns self."""
         return super().train(False)
 
     @torch.no_grad()
@@ -105,19 +107,23 @@ class FIDMetric(nn.Module):
         return torch.cat(out) if out else torch.empty(0, FEATURE_DIM)
 
     def update(self, pred: torch.Tensor, target: torch.Tensor) -> None:
+        """Add the Inception features of a batch of predicted and target maps."""
         check_maps(pred, target, "fid", batch=len(self._pred))
         self._pred.append(self.features(pred))
         self._target.append(self.features(target))
 
     @property
     def num_samples(self) -> int:
+        """Number of predicted maps accumulated so far."""
         return sum(len(f) for f in self._pred)
 
     def compute(self) -> float:
+        """FID between the accumulated predicted and target features."""
         if not self._pred:
             raise ValueError("fid: compute() called before any update()")
         return frechet_distance_from_features(torch.cat(self._pred).numpy(), torch.cat(self._target).numpy())
 
     def reset(self) -> None:
+        """Drop the accumulated features."""
         self._pred.clear()
         self._target.clear()

@@ -40,13 +40,17 @@ class LPIPSMetric(nn.Module):
 
     @property
     def weights_tag(self) -> str:
+        """Which backbone weights this LPIPS uses (pretrained or seeded random), for run tags."""
         return backbones.weights_tag(self.pretrained)
 
     def train(self, mode: bool = True) -> LPIPSMetric:  # a metric never leaves eval mode (dropout in lins)
+        """Keep the metric in eval mode whatever ``mode`` says; returns self."""
         return super().train(False)
 
     @torch.no_grad()
     def forward(self, pred: torch.Tensor, target: torch.Tensor, batch: int | None = None) -> torch.Tensor:
+        """Per-sample LPIPS distance between ``pred`` and ``target`` maps in [0, 1]; ``batch`` names the
+        batch in error messages."""
         check_maps(pred, target, "lpips", batch=batch)
         if min(pred.shape[-2:]) < MIN_SIZE:
             raise ValueError(
@@ -58,6 +62,7 @@ class LPIPSMetric(nn.Module):
         return self.net(x, y, normalize=False).flatten()
 
     def update(self, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        """Accumulate a batch's distances; returns them."""
         d = self(pred, target, batch=self._batches)
         self._sum += float(d.double().sum())
         self._count += d.numel()
@@ -65,9 +70,11 @@ class LPIPSMetric(nn.Module):
         return d
 
     def compute(self) -> float:
+        """Mean LPIPS over the accumulated samples."""
         if self._count == 0:
             raise ValueError("lpips: compute() called before any update()")
         return self._sum / self._count
 
     def reset(self) -> None:
+        """Clear the running sum and counts."""
         self._sum, self._count, self._batches = 0.0, 0, 0

@@ -37,25 +37,30 @@ class ConfusionCounts:
 
     @property
     def total(self) -> int:
+        """Number of cells counted."""
         return self.tp + self.fp + self.fn + self.tn
 
     @property
     def iou(self) -> float:
+        """Intersection over union, tp / (tp + fp + fn)."""
         den = self.tp + self.fp + self.fn
         return self.tp / den if den else 1.0
 
     @property
     def f1(self) -> float:
+        """F1 score, 2tp / (2tp + fp + fn)."""
         den = 2 * self.tp + self.fp + self.fn
         return 2 * self.tp / den if den else 1.0
 
     @property
     def precision(self) -> float:
+        """Precision, tp / (tp + fp)."""
         den = self.tp + self.fp
         return self.tp / den if den else 1.0
 
     @property
     def recall(self) -> float:
+        """Recall, tp / (tp + fn)."""
         den = self.tp + self.fn
         return self.tp / den if den else 1.0
 

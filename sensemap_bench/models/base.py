@@ -19,6 +19,8 @@ class MapPredictor(nn.Module):
     in_channels: int = 3
 
     def check_input(self, x: torch.Tensor) -> None:
+        """Raise one line naming the expected ``(B, in_channels, H, W)`` shape if ``x`` does not fit the
+        model."""
         if x.ndim != 4 or x.shape[1] != self.in_channels:
             raise ValueError(
                 f"{type(self).__name__} expects input B×{self.in_channels}×H×W, got {tuple(x.shape)}"
@@ -32,9 +34,11 @@ class MapPredictor(nn.Module):
 
     @torch.no_grad()
     def predict_proba(self, x: torch.Tensor) -> torch.Tensor:
+        """Occupancy probabilities (sigmoid of the logits) for ``x``."""
         return torch.sigmoid(self(x))
 
     def count_parameters(self, trainable_only: bool = False) -> int:
+        """Number of parameters (only those that train when ``trainable_only``), as in Table 5's size column."""
         return sum(p.numel() for p in self.parameters() if p.requires_grad or not trainable_only)
 
     def count_parameters_at(self, h: int, w: int) -> int:

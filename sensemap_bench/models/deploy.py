@@ -138,6 +138,7 @@ class Runtime(abc.ABC):
 
     @property
     def label(self) -> str:
+        """``backend.precision``, the name this runtime has in benchmark keys."""
         return f"{self.backend}.{self.precision}"
 
 
@@ -360,6 +361,7 @@ class DeployedModel(nn.Module):
         self.runtime = runtime
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Run the deployed runtime on ``x`` (on the CPU, as fp32 numpy) and return its logits as a tensor."""
         return torch.from_numpy(self.runtime(x.detach().cpu().float().numpy()))
 
 

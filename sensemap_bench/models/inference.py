@@ -74,6 +74,7 @@ class ConvReLU(nn.Module):
         return hit[1], hit[2]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Conv + ReLU, using the fused fast path when the input allows it."""
         fast = (
             x.device.type == "cpu"
             and not torch.is_grad_enabled()

@@ -215,6 +215,8 @@ class SenseMapNet(MapPredictor):
         return parts
 
     def decode(self, skips: list[torch.Tensor], parts: list[torch.Tensor]) -> torch.Tensor:
+        """Decode the UNet ``skips`` with the ViT branch's ``parts`` added at their levels; returns the
+        logits."""
         context = {lvl: proj(p) for lvl, proj, p in zip(self.part_levels, self.part_projs, parts)}
         bottom = len(skips) - 1
         y = self.bottleneck(torch.cat([skips[bottom], context[bottom]], dim=1))
@@ -226,6 +228,7 @@ class SenseMapNet(MapPredictor):
         return self.head(y)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Map a ``(B, C, H, W)`` observation to ``(B, 1, H, W)`` occupancy logits."""
         self.check_input(x)
         return self.decode(self.encode(x), self.transformer_parts(x))
 

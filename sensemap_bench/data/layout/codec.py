@@ -124,6 +124,7 @@ def png_bytes(img: np.ndarray) -> bytes:
 
 
 def sha256_bytes(data: bytes) -> str:
+    """Hex SHA-256 of ``data``."""
     return hashlib.sha256(data).hexdigest()
 
 
@@ -145,6 +146,7 @@ def decode_png(path: Path, data: bytes) -> np.ndarray:
 
 
 def read_bytes(path: Path) -> bytes:
+    """Read a sample file; a missing or unreadable file raises one line naming it."""
     try:
         return path.read_bytes()
     except FileNotFoundError:

@@ -26,10 +26,12 @@ class LayoutError(ValueError):
 
 
 def obs_path(root: Path, split: str, name: str) -> Path:
+    """Path of observation ``name`` in ``split`` under the dataset ``root``."""
     return Path(root) / split / OBS_DIR / name
 
 
 def gt_path(root: Path, split: str, name: str) -> Path:
+    """Path of ground-truth map ``name`` in ``split`` under the dataset ``root``."""
     return Path(root) / split / GT_DIR / name
 
 

@@ -30,6 +30,7 @@ class SampleRecord:
     gt_sha256: str
 
     def to_row(self) -> list[str]:
+        """This record as a manifest CSV row, in column order."""
         row = []
         for f, v in zip(fields(self), astuple(self)):
             # Fixed formatting: the manifest must be byte-identical across rebuilds.
@@ -51,10 +52,12 @@ def manifest_text(records: Iterable[SampleRecord]) -> str:
 
 
 def write_manifest(path: str | Path, records: Iterable[SampleRecord]) -> None:
+    """Write ``records`` as the manifest CSV at ``path``."""
     Path(path).write_text(manifest_text(records))
 
 
 def read_manifest(path: str | Path) -> list[SampleRecord]:
+    """Read and validate the manifest at ``path``; a bad row raises one line naming the file, row and field."""
     path = Path(path)
     try:
         text = path.read_text()
@@ -84,6 +87,7 @@ def read_manifest(path: str | Path) -> list[SampleRecord]:
 
 
 def maps_by_split(records: Iterable[SampleRecord]) -> dict[str, set[str]]:
+    """The map ids in each split, to check that no map appears in two splits."""
     out: dict[str, set[str]] = {s: set() for s in SPLITS}
     for r in records:
         out[r.split].add(f"{r.source}/{r.map_id}")
