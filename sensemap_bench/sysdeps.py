@@ -35,6 +35,7 @@ def binary(package: str) -> str | None:
 
 
 def missing(packages: Iterable[str] = PACKAGES) -> list[str]:
+    """The system ``packages`` whose binary is not on this machine."""
     return [p for p in packages if binary(p) is None]
 
 
@@ -87,6 +88,7 @@ def install(packages: Iterable[str] = PACKAGES) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``install`` or ``check`` the system packages from the command line; returns the exit code."""
     import argparse
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -39,6 +39,7 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class ReportSettings:
+    """Where a report reads its runs (tracking store, experiment, study) and where it writes."""
     tracking_uri: str
     experiment: str
     study: str
@@ -53,6 +54,7 @@ class ReportSettings:
 
     @property
     def out_dir(self) -> Path:
+        """The study's report folder, ``reports_dir/study``."""
         return Path(self.reports_dir) / self.study
 
 
@@ -226,11 +228,14 @@ def skip_messages(skips: list[query.Skip]) -> list[str]:
 
 
 def relocate(fig: cells.Figure, old: Path, new: Path) -> cells.Figure:
+    """``fig`` with its files' paths moved from folder ``old`` to folder ``new``."""
     move = lambda p: new / p.relative_to(old)
     return cells.Figure(fig.name, fig.title, move(fig.png), fig.caption, tuple(move(p) for p in fig.extra))
 
 
 def write(report: cells.Report, out: Path) -> None:
+    """Write every report format (Markdown, HTML, LaTeX, cells CSV, claims JSON, per-table CSVs) into
+    ``out``."""
     (out / "tables").mkdir(parents=True, exist_ok=True)
     (out / "report.md").write_text(markdown.to_markdown(report))
     (out / "report.html").write_text(html_page.to_html(report))

@@ -27,6 +27,7 @@ UNCALIBRATED_NOTE = (f"{DAGGER} uncalibrated: LPIPS/FID computed with seeded ran
 
 @dataclass
 class Figure:
+    """A picture in the report: its PNG, caption and any extra files (e.g. an SVG) shipped beside it."""
     name: str
     title: str
     png: Path
@@ -36,6 +37,7 @@ class Figure:
 
 @dataclass
 class Report:
+    """Everything one report shows: the filled tables, figures and judged claims of one study."""
     study: str
     generated: str
     tracking_uri: str
@@ -47,6 +49,7 @@ class Report:
     samples_seen: list[tuple[str, str, float | None]] = field(default_factory=list)  # (row, run id, n)
 
     def table(self, table_id: str) -> TableResult:
+        """The filled table with id ``table_id``; KeyError if the report has none."""
         for t in self.tables:
             if t.spec.id == table_id:
                 return t
@@ -83,10 +86,12 @@ def number(value: float, spec: str) -> str:
 
 
 def fmt(value: float | None, col: Column) -> str:
+    """``value`` in column ``col``'s number format, or the missing mark."""
     return MISSING if value is None else number(value, col.fmt)
 
 
 def ours_text(cell: Cell, col: Column) -> str:
+    """Our value of ``cell`` formatted for ``col``, with the dagger when it comes from uncalibrated weights."""
     text = fmt(cell.ours, col)
     return text + DAGGER if cell.ours is not None and cell.uncalibrated else text
 
@@ -111,6 +116,7 @@ def scale_text(run) -> str:
 
 
 def header(col: Column) -> str:
+    """Column label with an arrow saying whether higher or lower is better."""
     arrow = {"higher": " ↑", "lower": " ↓"}.get(col.better, "")
     return f"{col.label}{arrow}"
 
@@ -144,6 +150,8 @@ def samples_text(report: Report) -> str:
 
 
 def claim_cells(c) -> list[str]:
+    """The table cells of claim ``c``: statement, paper, ours, rule, verdict, and why (with its sample
+    count)."""
     why = c.reason + (f" [{c.n}]" if c.n and c.n not in c.reason else "")
     return [c.statement, c.paper, c.ours, c.rule, HOLDS_TEXT[c.holds], why]
 
@@ -156,6 +164,7 @@ CSV_FIELDS = ("table", "row", "row_label", "column", "metric", "ours", "paper", 
 
 
 def csv_rows(t: TableResult) -> list[dict[str, object]]:
+    """One CSV record per (row, column) cell of table ``t``, with both values and the run behind them."""
     out = []
     for r in t.rows:
         for c in t.spec.columns:

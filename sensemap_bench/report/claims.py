@@ -42,6 +42,8 @@ M_TIME_STD = "exploration_time_s_std"
 
 @dataclass(frozen=True)
 class Claim:
+    """One paper claim judged against our runs: the rule applied, whether it holds (None: not judged) and
+    why."""
     id: str
     statement: str
     paper: str
@@ -55,6 +57,7 @@ class Claim:
     runs: tuple[str, ...] = ()
 
     def to_json(self) -> dict:
+        """This claim as JSON-ready data (tuples become lists)."""
         out = asdict(self)
         out["interval"] = list(self.interval) if self.interval else None
         out["runs"] = list(self.runs)
@@ -144,6 +147,7 @@ def sample_sd(population_sd: float | None, n: float | None) -> float | None:
 
 
 def conclusive(interval: tuple[float, float] | None, threshold: float) -> bool | None:
+    """Whether a 95% ``interval`` excludes ``threshold``; None without an interval."""
     if interval is None:
         return None
     return interval[0] > threshold or interval[1] < threshold
@@ -167,6 +171,7 @@ def _verdict_reason(holds: bool, decisive: bool | None, n_text: str, what: str) 
 
 # ---- the claims ----------------------------------------------------------------------------------
 def params_claims(q: _Lookup) -> list[Claim]:
+    """One claim per Table 5 model: our parameter count matches the paper's within the tolerance."""
     out = []
     for r in q.tables[schema.TABLE5.id].rows:
         cell = r.cells[schema.PARAMS.id]
@@ -218,6 +223,8 @@ def ssim_better(q: _Lookup, claim_id: str, statement: str, paper: str, a: tuple[
 
 
 def third_of_params(q: _Lookup) -> tuple[bool, str] | None:
+    """SenseMapNet has at most a third of the UNet's parameters: (holds, the figures as text), or None when a
+    count is missing."""
     p_s = q.ours(schema.TABLE5.id, "sensemapnet", "params_m")
     p_u = q.ours(schema.TABLE5.id, "unet", "params_m")
     if p_s is None or p_u is None:
@@ -227,6 +234,7 @@ def third_of_params(q: _Lookup) -> tuple[bool, str] | None:
 
 
 def fid_better(q: _Lookup) -> Claim:
+    """The claim that SenseMapNet has a lower FID than LaMa-Fourier (Table 5)."""
     a, b = (schema.TABLE5.id, "sensemapnet"), (schema.TABLE5.id, "lama_fourier")
     statement = "SenseMapNet beats LaMa-Fourier on FID (Table 5)"
     rule = "FID(sensemapnet) < FID(lama_fourier)"
@@ -248,6 +256,8 @@ def fid_better(q: _Lookup) -> Claim:
 
 
 def latency_claim(q: _Lookup, latency: Latency | None) -> Claim:
+    """The 'lightweight' claim: SenseMapNet has the lowest inference latency of the models timed together in
+    ``latency``."""
     statement = "SenseMapNet is the fastest of the four models at inference (the 'lightweight' claim)"
     rule = "latency(sensemapnet) is the lowest, all four measured in the same run"
     paper = "lightweight: 14.36 M parameters, the fewest of Table 5"
@@ -269,6 +279,8 @@ def latency_claim(q: _Lookup, latency: Latency | None) -> Claim:
 
 
 def exploration_claims(q: _Lookup) -> list[Claim]:
+    """Table 6 claims: the SenseMap explorers finish sooner than the frontier explorer, judged with 95%
+    intervals."""
     t6 = schema.TABLE6.id
     values = {}
     for row in ("frontier", "sensemap", "sensemap_large"):
@@ -342,6 +354,7 @@ def judge(tables: Mapping[str, TableResult], frame: pd.DataFrame, latency: Laten
 
 
 def summary(claims: list[Claim]) -> dict[str, int]:
+    """Counts of claims that hold, fail and were not judged."""
     return {"holds": sum(c.holds is True for c in claims), "fails": sum(c.holds is False for c in claims),
             "not_judged": sum(c.holds is None for c in claims), "total": len(claims)}
 

@@ -26,10 +26,12 @@ img{max-width:100%;border:1px solid #eee}ul.warn li{color:#8a5300}
 
 
 def e(text: object) -> str:
+    """``text`` escaped for HTML."""
     return html.escape(str(text))
 
 
 def html_table(t: TableResult) -> str:
+    """Table ``t`` as an HTML table: ours beside the paper's value per column, then the run's provenance."""
     cols = t.spec.columns
     parts = ["<table>", "<tr><th class='lbl' rowspan='2'>Row</th>"]
     for c in cols:
@@ -65,6 +67,7 @@ def html_table(t: TableResult) -> str:
 
 
 def data_uri(path: Path) -> str:
+    """The PNG or SVG at ``path`` as a data URI, so the HTML page is one self-contained file."""
     mime = "image/svg+xml" if path.suffix == ".svg" else "image/png"
     return f"data:{mime};base64,{base64.b64encode(path.read_bytes()).decode('ascii')}"
 

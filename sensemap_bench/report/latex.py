@@ -20,6 +20,7 @@ LATEX_SPECIAL = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", 
 
 
 def tex(text: object) -> str:
+    """``text`` with LaTeX's special characters escaped."""
     return "".join(LATEX_SPECIAL.get(ch, ch) for ch in str(text))
 
 

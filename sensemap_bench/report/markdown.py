@@ -22,10 +22,12 @@ from sensemap_bench.report.tables import TableResult
 
 
 def md_escape(text: str) -> str:
+    """``text`` safe inside a Markdown table cell."""
     return text.replace("|", "\\|")
 
 
 def markdown_table(t: TableResult) -> str:
+    """Table ``t`` as a Markdown table: ours beside the paper's value per column, then the run's provenance."""
     cols = t.spec.columns
     head = ["Row"]
     for c in cols:
@@ -49,6 +51,7 @@ def markdown_table(t: TableResult) -> str:
 
 
 def markdown_claims(report: Report) -> list[str]:
+    """The claims section as Markdown lines, with the hold/fail counts."""
     lines = ["## Claims", ""]
     if not report.claims:
         return lines + ["No claims judged.", ""]
@@ -61,6 +64,7 @@ def markdown_claims(report: Report) -> list[str]:
 
 
 def to_markdown(report: Report, image_dir: str = "figures") -> str:
+    """The whole report as Markdown; figures are linked under ``image_dir``."""
     out = [f"# SenseMap benchmark report: study `{report.study}`", "",
            f"Generated {report.generated} from `{report.tracking_uri}`. Paper: {report.paper_source}.", "",
            samples_text(report), "",

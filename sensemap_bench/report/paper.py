@@ -38,6 +38,7 @@ def default_path() -> Path:
 
 @dataclass(frozen=True)
 class Footnote:
+    """A note on some of the paper's values, with the (table, row, column) cells it marks."""
     id: str
     cells: tuple[tuple[str, str, str], ...]  # (table, row, column)
     text: str
@@ -45,14 +46,17 @@ class Footnote:
 
 @dataclass(frozen=True)
 class PaperValues:
+    """The paper's published values by table, row and column, as read from ``paper_values.yaml``."""
     path: str
     data: Mapping[str, Any] = field(default_factory=dict)
 
     def raw(self, table: str, row: str, column: str) -> Any:
+        """The value as written in the file (a number, the not-reported mark, or None when absent)."""
         section = self.data.get(table) or {}
         return (section.get(row) or {}).get(column)
 
     def value(self, table: str, row: str, column: str) -> float | None:
+        """The paper's value as a float; None when absent or not reported."""
         cell = self.raw(table, row, column)
         return None if cell is None or cell == NOT_REPORTED else float(cell)
 
@@ -62,6 +66,7 @@ class PaperValues:
 
     @property
     def footnotes(self) -> tuple[Footnote, ...]:
+        """The file's footnotes, cells split into (table, row, column)."""
         out = []
         for note in self.data.get("footnotes") or ():
             cells = tuple(tuple(str(c).split(".", 2)) for c in note.get("cells") or ())
@@ -85,14 +90,18 @@ class PaperValues:
 
     @property
     def source(self) -> str:
+        """Where the values were taken from (the paper's citation), for the report header."""
         return str(self.data.get("source", ""))
 
 
 def footnote_mark(index: int, count: int) -> str:
+    """The mark of footnote ``index`` among ``count``: numbered only when there are several."""
     return FOOTNOTE_MARK if count == 1 else f"{FOOTNOTE_MARK}{index + 1}"
 
 
 def load(path: str | Path | None = None, tables: tuple[schema.TableSpec, ...] = schema.TABLES) -> PaperValues:
+    """Read and check the paper values at ``path`` (the packaged file by default) against the report
+    ``tables``; a bad file raises one line naming it and the field."""
     path = Path(path) if path is not None else default_path()
     try:
         data = yaml.safe_load(path.read_text()) or {}
@@ -109,6 +118,7 @@ def load(path: str | Path | None = None, tables: tuple[schema.TableSpec, ...] = 
 
 
 def check_footnotes(path: Path, notes: Any, tables: tuple[schema.TableSpec, ...]) -> None:
+    """Raise if ``notes`` is not a list of footnotes whose cells name real report cells."""
     if notes is None:
         return
     if not isinstance(notes, list):
@@ -127,6 +137,7 @@ def check_footnotes(path: Path, notes: Any, tables: tuple[schema.TableSpec, ...]
 
 
 def check_section(path: Path, spec: schema.TableSpec, section: Any) -> None:
+    """Raise if one table's ``section`` has unknown rows or columns or non-numeric values."""
     if not isinstance(section, dict):
         raise ValueError(f"{path}: {spec.id}: expected a mapping of row ids, got {type(section).__name__}")  # noqa: TRY004 - bad file content: build.py catches ValueError
     rows = {r.id for r in spec.rows}

@@ -26,12 +26,14 @@ BASE_COLUMNS = ("run_id", "experiment_id", "status", "start_time", "end_time", "
 
 
 def client_for(uri: str):
+    """An MLflow client for the tracking store at ``uri``."""
     from mlflow.tracking import MlflowClient
 
     return MlflowClient(tracking_uri=uri)
 
 
 def experiment_id(client, experiment: str) -> str | None:
+    """Id of experiment ``experiment``, or None if the store has none by that name."""
     exp = with_retry(client.get_experiment_by_name)(experiment)
     return None if exp is None else exp.experiment_id
 
@@ -116,11 +118,13 @@ class Skip:
     reason: str
 
     def message(self) -> str:
+        """One line saying which run a row skipped and why."""
         return f"{self.table}/{self.row}: skipped run {self.run_id} ({self.status}): {self.reason}"
 
 
 @dataclass(frozen=True)
 class Selection:
+    """The run chosen for a row (None if no usable run) and the runs passed over, with why."""
     run: pd.Series | None
     skipped: tuple[Skip, ...]
 

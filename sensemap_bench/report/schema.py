@@ -61,6 +61,7 @@ PURPOSE_EXPLORER = "explorer"
 
 
 def frozen(d: Mapping[str, str] | None = None) -> Mapping[str, str]:
+    """A read-only copy of ``d`` (empty by default), so specs stay immutable."""
     return MappingProxyType(dict(d or {}))
 
 
@@ -94,6 +95,7 @@ class Row:
 
 @dataclass(frozen=True)
 class TableSpec:
+    """A report table: which runs fill it, its rows and columns, and its caption."""
     id: str
     title: str
     #: The ``task`` tag values whose runs fill the table (the newest usable one wins).
@@ -110,6 +112,7 @@ class TableSpec:
         return self.tasks[0]
 
     def row(self, row_id: str) -> Row:
+        """The row with id ``row_id``; KeyError naming the table if none."""
         for r in self.rows:
             if r.id == row_id:
                 return r
@@ -157,6 +160,8 @@ EXPLORE_CMD = "python -m sensemap_bench task=explore experiment={study} explorer
 
 
 def train_row(model: str, loss: str | None, label: str, row_id: str | None = None) -> Row:
+    """A Table 4/5 row filled by the training run of ``model`` with ``loss`` (None: the model's own protocol,
+    as LaMa)."""
     filters = {"model": model} if loss is None else {"model": model, "loss": loss}
     command = TRAIN_CMD.format(study="{study}", model=model, loss=loss)
     if loss is None:  # LaMa trains with its own protocol: no loss override
@@ -166,6 +171,7 @@ def train_row(model: str, loss: str | None, label: str, row_id: str | None = Non
 
 
 def explore_row(explorer: str, label: str) -> Row:
+    """A Table 6 row filled by the exploration run of ``explorer`` (oracle-predictor runs excluded)."""
     return Row(explorer, label, frozen({"explorer": explorer}),
                EXPLORE_CMD.format(study="{study}", explorer=explorer),
                exclude=frozen({TAG_PREDICTOR_ORACLE: "True"}))
@@ -310,6 +316,8 @@ STATS_EXCLUDABLE = MappingProxyType({
 
 def stats_table(table_id: str, csv_table: str, title: str, rows: tuple[tuple[str, str], ...], fmt: str,
                 caption: str) -> TableSpec:
+    """A dataset-statistics table: each of ``rows`` once per obstacle frame, one column per statistic in
+    format ``fmt``."""
     out = []
     for frame in STATS_FRAMES:
         suffix = "" if frame == 0 else f" (+{frame}-px frame)"
@@ -336,6 +344,7 @@ FIGURE7_TABLE = TABLE6
 
 
 def table(table_id: str) -> TableSpec:
+    """The report table with id ``table_id``; KeyError listing the known ids if none."""
     for t in TABLES:
         if t.id == table_id:
             return t

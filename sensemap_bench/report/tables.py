@@ -27,6 +27,7 @@ def run_url(ui_base: str, experiment_id: str, run_id: str) -> str:
 
 @dataclass(frozen=True)
 class RunRef:
+    """The run behind a table row: its ids, link, and the dataset, scale and weights it used."""
     run_id: str
     experiment_id: str
     url: str
@@ -41,15 +42,19 @@ class RunRef:
 
     @property
     def short_id(self) -> str:
+        """The first 8 characters of the run id, for tables."""
         return self.run_id[:8]
 
     @property
     def uncalibrated(self) -> bool:
+        """Whether the run used random backbones, so its perceptual metrics are not comparable with the
+        paper."""
         return self.weights in schema.UNCALIBRATED_WEIGHTS
 
 
 @dataclass(frozen=True)
 class Cell:
+    """One table cell: our value beside the paper's, with why either is empty."""
     ours: float | None
     paper: float | None
     uncalibrated: bool = False
@@ -60,6 +65,8 @@ class Cell:
 
 @dataclass(frozen=True)
 class RowResult:
+    """One filled row: its run (None if missing), its cells by column id, and the command that would make the
+    run."""
     row: schema.Row
     run: RunRef | None
     cells: Mapping[str, Cell]
@@ -68,26 +75,31 @@ class RowResult:
 
 @dataclass(frozen=True)
 class TableResult:
+    """One filled table: its rows, the runs skipped while filling it, and derived notes."""
     spec: schema.TableSpec
     rows: tuple[RowResult, ...]
     skipped: tuple[Skip, ...]
     notes: tuple[str, ...] = ()  # derived statements printed under the table
 
     def row(self, row_id: str) -> RowResult:
+        """The filled row with id ``row_id``; KeyError naming the table if none."""
         for r in self.rows:
             if r.row.id == row_id:
                 return r
         raise KeyError(f"{self.spec.id}: no row {row_id!r}")
 
     def cell(self, row_id: str, column_id: str) -> Cell:
+        """The cell at (``row_id``, ``column_id``)."""
         return self.row(row_id).cells[column_id]
 
     @property
     def missing(self) -> tuple[RowResult, ...]:
+        """The rows that found no usable run."""
         return tuple(r for r in self.rows if r.run is None)
 
 
 def tag(run: pd.Series, key: str, default: str = "") -> str:
+    """Tag ``key`` of ``run`` as text; ``default`` when the run lacks it (pandas gives NaN)."""
     value = run.get(f"tags.{key}")
     return default if value is None or (isinstance(value, float) and math.isnan(value)) else str(value)
 
@@ -119,6 +131,8 @@ def dataset_label(run: pd.Series) -> str:
 
 
 def run_ref(run: pd.Series, ui_base: str, frame: pd.DataFrame | None = None) -> RunRef:
+    """The provenance of ``run`` with its UI link under ``ui_base``; ``frame`` (all runs) lets an exploration
+    run inherit its predictor's weights tag."""
     weights, weights_from = tag(run, schema.TAG_WEIGHTS), ""
     if not weights:
         weights, weights_from = predictor_weights(run, frame)
@@ -191,6 +205,7 @@ def stats_cells(stats: pd.DataFrame, spec: schema.TableSpec, row: schema.Row) ->
 
 
 def check_stats(stats: pd.DataFrame, where: str) -> pd.DataFrame:
+    """``stats`` if it has every statistics column; else a one-line error naming ``where``."""
     missing = [c for c in STATS_COLUMNS if c not in stats.columns]
     if missing:
         raise ValueError(f"{where}: missing column(s) {', '.join(missing)}; expected {list(STATS_COLUMNS)}")
@@ -233,14 +248,17 @@ def stats_exclusions(stats: pd.DataFrame, spec: schema.TableSpec) -> tuple[str, 
 
 
 def relative_change(new: float | None, base: float | None) -> float | None:
+    """Percent change from ``base`` to ``new``; None if either is missing or ``base`` is 0."""
     return None if new is None or base is None or base == 0 else 100.0 * (new - base) / base
 
 
 def pct(v: float | None) -> str:
+    """A signed percentage with one decimal, or a dash."""
     return "—" if v is None else f"{v:+.1f}%"
 
 
 def num(v: float | None) -> str:
+    """A number with three decimals, or a dash."""
     return "—" if v is None else f"{v:.3f}"
 
 

@@ -16,6 +16,8 @@ log = logging.getLogger(__name__)
 
 
 def run(cfg: DictConfig, tracked: TrackedRun) -> BuildReport:
+    """Build (or reuse) and validate the dataset ``cfg`` describes, logging its identity and build figures to
+    ``tracked``."""
     report = build_dataset(cfg, progress=bool(cfg.task.get("progress", True)), require_splits=True)
     check_report_splits(report, cfg)  # also a dataset built before, by a build that did not check
     if cfg.task.get("validate", True):

@@ -40,6 +40,7 @@ class EvaluateError(RuntimeError):
 
 
 def source_config(client, run_id: str, workdir: Path) -> DictConfig:
+    """The config that trained run ``run_id``, downloaded from its artifacts into ``workdir``."""
     try:
         path = with_retry(client.download_artifacts)(run_id, CONFIG_ARTIFACT, str(workdir))
     except Exception as exc:  # noqa: BLE001 - any store error: one line naming the run
@@ -93,6 +94,8 @@ def deployed_model(model, datamodule, cfg: DictConfig):
 
 
 def run(cfg: DictConfig, tracked: TrackedRun) -> dict[str, float]:
+    """Evaluate the checkpoint of training run ``cfg.run_id`` on the test split; returns the test metrics
+    logged to ``tracked``."""
     from sensemap_bench.data.identity import dataset_tags
     from sensemap_bench.models import build_model
     from sensemap_bench.tasks.train import build_datamodule, eval_settings, pretrained_flag

@@ -86,6 +86,7 @@ def episode_seed(seed: int, map_id: str, k: int) -> int:
 
 
 def starts_for(world, seed: int, k_starts: int) -> list[tuple[Pose, int]]:
+    """``k_starts`` seeded start poses on ``world``, each with the episode seed that drew it."""
     out = []
     for k in range(k_starts):
         s = episode_seed(seed, world.map_id, k)
@@ -234,6 +235,8 @@ def _maps_and_starts(cfg: DictConfig, ws: WorldSettings) -> tuple[list, list[Sta
 
 
 def run(cfg: DictConfig, tracked) -> dict[str, float]:
+    """Run the configured explorer's episodes on every map; logs per-episode and mean metrics and pictures,
+    and returns the means."""
     from sensemap_bench.config import project_root
     from sensemap_bench.data.identity import dataset_tags, input_px_of
     from sensemap_bench.explore.episode_pictures import coverage_curves_image, save_final_maps

@@ -28,6 +28,7 @@ class FetchError(RuntimeError):
 
 
 def sha256_of(path: Path) -> str:
+    """Hex SHA-256 of the file at ``path``, read in 1 MiB blocks."""
     h = hashlib.sha256()
     with open(path, "rb") as f:
         for block in iter(lambda: f.read(1 << 20), b""):
@@ -116,6 +117,8 @@ def register(registry: str | Path, name: str, entry: dict) -> Path:
 
 
 def fetch_one(name: str, spec: dict, dest_root: Path, registry: Path, timeout_s: float) -> dict:
+    """Download archive ``name`` per ``spec`` (checking its SHA-256 if given), unpack it under ``dest_root``
+    and record it in ``registry``; returns the record."""
     url = spec["url"]
     fname = spec.get("filename") or url.rstrip("/").rsplit("/", 1)[-1]
     archive = download(url, dest_root / "archives" / fname, spec.get("sha256"), timeout_s)
@@ -128,6 +131,7 @@ def fetch_one(name: str, spec: dict, dest_root: Path, registry: Path, timeout_s:
 
 
 def run(cfg, tracked_run):
+    """Fetch the configured archives (all, or ``task.only``); returns their records by name."""
     t = cfg.task
     names = list(t.only) if t.get("only") else list(t.archives.keys())
     dest = Path(t.dest)

@@ -37,6 +37,7 @@ def studies_to_report(cfg: DictConfig, uri: str, experiment: str) -> list[str]:
 
 
 def run(cfg: DictConfig, tracked_run: TrackedRun) -> dict[str, Path]:
+    """Build the report of each configured study from the tracking store; returns the written files by name."""
     uri, experiment, _ = tracking_settings(cfg)
     written: dict[str, Path] = {}
     totals = {"rows": 0, "rows_missing": 0, "warnings": 0}

@@ -22,6 +22,8 @@ log = logging.getLogger(__name__)
 
 
 def run(cfg: DictConfig, tracked: TrackedRun) -> dataset_stats.StatsResult:
+    """Compute the dataset's per-category statistics (Tables 1-3) for each obstacle frame, write and log
+    them."""
     root = ensure_dataset(cfg, progress=bool(cfg.task.get("progress", True)))
     out = Path(str(cfg.task.out_dir))
     out.mkdir(parents=True, exist_ok=True)

@@ -57,6 +57,8 @@ def pretrained_flag(cfg: DictConfig) -> bool:
 
 
 def protocol_of(cfg: DictConfig) -> str:
+    """The training protocol: ``task.protocol``, or with ``auto`` the model's native one (supervised unless
+    the model says otherwise)."""
     choice = str(OmegaConf.select(cfg, "task.protocol", default="auto"))
     if choice == "auto":
         return NATIVE_PROTOCOLS.get(str(cfg.model.get("_target_", "")), "supervised")
@@ -74,6 +76,8 @@ def build_datamodule(cfg: DictConfig):
 
 
 def dataset_root(cfg: DictConfig) -> Path:
+    """The dataset folder for ``cfg``, built first if needed (with a progress bar when the trainer shows
+    one)."""
     from sensemap_bench.data import ensure_dataset
 
     progress = bool(OmegaConf.select(cfg, "trainer.enable_progress_bar", default=False))
@@ -208,6 +212,7 @@ def eval_settings(cfg: DictConfig) -> EvalSettings:
 
 
 def checkpoint_folder(cfg: DictConfig, run: TrackedRun) -> Path:
+    """The run's checkpoint folder, keyed by its run key so a resumed run finds its checkpoints."""
     key = run.tags.get(f"{TAG_PREFIX}run_key") or run_key(cfg)
     return ck.checkpoint_dir(cfg.paths.root, key)
 

@@ -18,6 +18,7 @@ COLUMNS = [("plans", "plans", "{:.0f}"), ("rooms_median", "rooms/plan (median)",
 
 
 def table(summaries: dict[str, dict[str, float]]) -> str:
+    """Per-source floor-plan ``summaries`` as a Markdown table."""
     head = "| source | " + " | ".join(c[1] for c in COLUMNS) + " |"
     sep = "|---" * (len(COLUMNS) + 1) + "|"
     lines = [head, sep]
@@ -28,6 +29,8 @@ def table(summaries: dict[str, dict[str, float]]) -> str:
 
 
 def run(cfg, tracked_run):
+    """Summarise the floor plans of each configured source (a source whose files are absent is skipped with a
+    note)."""
     mpp = float(cfg.world.meters_per_pixel)
     summaries, rows = {}, []
     for name, node in cfg.task.sources.items():

@@ -38,12 +38,14 @@ class JobLocked(CompactHydraException, RuntimeError):
 
 @dataclass(frozen=True)
 class Owner:
+    """The process that owns a run, so another process can tell whether it is still alive."""
     host: str
     pid: int
     started: str  # ISO 8601, for people
     proc_start: str  # "<boot id>/<ticks since boot>", for the liveness check ("" where /proc is absent)
 
     def tags(self) -> dict[str, str]:
+        """The owner as run tags."""
         return {
             TAG_HOST: self.host,
             TAG_PID: str(self.pid),
@@ -70,12 +72,15 @@ def _proc_stat(pid: int) -> tuple[str, int] | None:
 
 
 def proc_start(pid: int) -> str:
+    """Boot id and start time of process ``pid``: unlike the pid, unique across reuse and reboots ("" without
+    /proc)."""
     stat = _proc_stat(pid)
     boot = _boot_id()
     return f"{boot}/{stat[1]}" if stat and boot else ""
 
 
 def this_process() -> Owner:
+    """The owner record of the running process."""
     pid = os.getpid()
     started = dt.datetime.now(dt.timezone.utc).replace(microsecond=0).isoformat()
     return Owner(socket.gethostname(), pid, started, proc_start(pid))

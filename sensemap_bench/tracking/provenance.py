@@ -14,6 +14,7 @@ from omegaconf import DictConfig, OmegaConf
 
 
 def git_state(root: Path) -> dict[str, str]:
+    """Commit and dirty flag (tracked files changed) of the checkout at ``root``; "unknown" outside git."""
     def git(*args: str) -> str:
         return subprocess.run(
             ["git", *args], cwd=root, capture_output=True, text=True, timeout=10, check=False
@@ -50,6 +51,7 @@ def global_rank() -> int:
 
 
 def package_version() -> str:
+    """The installed sensemap-bench version, or "unknown"."""
     try:
         return metadata.version("sensemap-bench")
     except metadata.PackageNotFoundError:
@@ -74,6 +76,7 @@ def flatten(cfg: DictConfig, max_len: int = 6000) -> dict[str, str]:
 
 
 def hydra_choices() -> dict[str, str]:
+    """The config group choices of the running Hydra app (hydra's own groups left out); empty outside Hydra."""
     try:
         from hydra.core.hydra_config import HydraConfig
 

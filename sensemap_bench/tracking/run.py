@@ -98,6 +98,7 @@ class TrackedRun:
     tags: dict[str, str] = field(default_factory=dict)
 
     def log_metrics(self, metrics: Mapping[str, float], step: int | None = None) -> None:
+        """Log ``metrics`` at ``step`` (0 if None) in batches, retrying on a busy store."""
         import time
 
         from mlflow.entities import Metric
@@ -108,6 +109,8 @@ class TrackedRun:
             with_retry(self.client.log_batch)(self.run_id, metrics=batch[i : i + 500])
 
     def log_params(self, params: Mapping[str, Any]) -> None:
+        """Log the ``params`` the run does not have yet (MLflow params are write-once), values cut to 6000
+        characters."""
         from mlflow.entities import Param
 
         existing = with_retry(self.client.get_run)(self.run_id).data.params
@@ -116,6 +119,7 @@ class TrackedRun:
             with_retry(self.client.log_batch)(self.run_id, params=fresh[i : i + 100])
 
     def set_tags(self, tags: Mapping[str, Any]) -> None:
+        """Set ``tags`` on the run and in ``self.tags``, values as text."""
         from mlflow.entities import RunTag
 
         self.tags.update({k: str(v) for k, v in tags.items()})
@@ -124,12 +128,15 @@ class TrackedRun:
             with_retry(self.client.log_batch)(self.run_id, tags=batch)
 
     def log_artifact(self, path: str | Path, artifact_path: str | None = None) -> None:
+        """Upload the file at ``path`` under ``artifact_path`` of the run's artifacts."""
         with_retry(self.client.log_artifact)(self.run_id, str(path), artifact_path)
 
     def log_artifacts(self, directory: str | Path, artifact_path: str | None = None) -> None:
+        """Upload every file in ``directory`` under ``artifact_path``."""
         with_retry(self.client.log_artifacts)(self.run_id, str(directory), artifact_path)
 
     def log_text(self, text: str, artifact_file: str) -> None:
+        """Store ``text`` as the artifact file ``artifact_file`` (a relative path)."""
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / Path(artifact_file).name
             path.write_text(text)
@@ -137,11 +144,13 @@ class TrackedRun:
             self.log_artifact(path, None if parent == "." else parent)
 
     def log_dict(self, data: Mapping[str, Any], artifact_file: str) -> None:
+        """Store ``data`` as sorted, indented JSON in ``artifact_file``."""
         import json
 
         self.log_text(json.dumps(data, indent=2, sort_keys=True, default=str), artifact_file)
 
     def artifact_uri(self) -> str:
+        """Where the run's artifacts live."""
         return with_retry(self.client.get_run)(self.run_id).info.artifact_uri
 
 
@@ -153,24 +162,26 @@ class SecondaryRankRun(TrackedRun):
     """
 
     def log_metrics(self, metrics, step=None) -> None:
-        return None
+        """No-op: only rank 0 logs to the store."""
 
     def log_params(self, params) -> None:
-        return None
+        """No-op: only rank 0 logs to the store."""
 
     def set_tags(self, tags) -> None:
+        """Keep ``tags`` locally (code reads ``self.tags``); only rank 0 writes them to the store."""
         self.tags.update({k: str(v) for k, v in tags.items()})
 
     def log_artifact(self, path, artifact_path=None) -> None:
-        return None
+        """No-op: only rank 0 logs to the store."""
 
     def log_artifacts(self, directory, artifact_path=None) -> None:
-        return None
+        """No-op: only rank 0 logs to the store."""
 
     def log_text(self, text, artifact_file) -> None:
-        return None
+        """No-op: only rank 0 logs to the store."""
 
     def artifact_uri(self) -> str:
+        """Empty: a secondary rank has no artifact store."""
         return ""
 
 
@@ -189,6 +200,8 @@ def make_client(uri: str, create_dirs: bool = False):
 
 
 def tracking_settings(cfg: DictConfig) -> tuple[str, str, str | None]:
+    """(tracking URI resolved against the project root, experiment name, artifact root or None) from
+    ``cfg.tracking``."""
     tracking = cfg.get("tracking") or {}
     uri = resolve_tracking_uri(tracking.get("uri"), project_root())
     return uri, tracking.get("experiment", "sensemap-bench"), tracking.get("artifact_root")
@@ -215,6 +228,7 @@ def run_name(task: str, choices: Mapping[str, str], job_num: int | None, scale: 
 
 
 def relevant(task: str, group: str) -> bool:
+    """Whether config group ``group`` says what a run of ``task`` is about, so its choice becomes a run tag."""
     if task in ("explore",):
         return group in ("explorer", "dataset")
     if task in ("build_dataset", "stats", "fetch_data"):
@@ -259,6 +273,7 @@ def find_resumable(client, experiment_id: str, key: str) -> str | None:
 
 
 def lock_folder(cfg: DictConfig) -> Path:
+    """Folder of the run-key lock files, under ``paths.root`` (or the project root)."""
     return Path(str(OmegaConf.select(cfg, "paths.root", default=None) or project_root())) / "outputs" / "locks"
 
 

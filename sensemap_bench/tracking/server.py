@@ -36,6 +36,7 @@ class ServerError(RuntimeError):
 
 
 def free_port(host: str = "127.0.0.1") -> int:
+    """A TCP port on ``host`` that is free now (the OS picks it)."""
     with socket.socket() as s:
         s.bind((host, 0))
         return s.getsockname()[1]
@@ -77,6 +78,7 @@ def _chown_postgres(path: Path) -> None:
 
 
 def wait_port(host: str, port: int, timeout: float, proc: subprocess.Popen | None = None) -> None:
+    """Wait until ``host:port`` accepts connections; raise if ``proc`` exits first or ``timeout`` s pass."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if proc is not None and proc.poll() is not None:
@@ -101,14 +103,17 @@ class Postgres:
 
     @property
     def data_dir(self) -> Path:
+        """The cluster's data folder."""
         return self.root / "pgdata"
 
     @property
     def pgpass(self) -> Path:
+        """The password file clients read (``PGPASSFILE``)."""
         return self.root / "pgpass"
 
     @property
     def logfile(self) -> Path:
+        """The server's log file."""
         return self.root / "postgres.log"
 
     @property
@@ -120,6 +125,7 @@ class Postgres:
         return f"postgresql+psycopg2://{PG_USER}@{self.host}:{self.port}/{PG_DB}"
 
     def env(self) -> dict[str, str]:
+        """Environment for client tools, pointing them at the password file."""
         return {**os.environ, "PGPASSFILE": str(self.pgpass)}
 
     def _password(self) -> str:
@@ -192,6 +198,7 @@ class Postgres:
         self.create_database()
 
     def create_database(self) -> None:
+        """Create the tracking database if it does not exist yet."""
         import psycopg2
 
         conn = psycopg2.connect(
@@ -210,6 +217,7 @@ class Postgres:
         conn.close()
 
     def stop(self) -> None:
+        """Stop the server (fast shutdown) if it is running."""
         if not (self.data_dir / "postmaster.pid").exists():
             return
         subprocess.run(
@@ -237,9 +245,11 @@ class MlflowServer:
 
     @property
     def uri(self) -> str:
+        """The server's HTTP address."""
         return f"http://{self.host}:{self.port}"
 
     def command(self) -> list[str]:
+        """The ``mlflow server`` command line for this store, artifact root and port."""
         return [
             sys.executable,
             "-m",
@@ -259,6 +269,7 @@ class MlflowServer:
         ]
 
     def start(self, timeout: float = 120) -> None:
+        """Start the server in its own process group and wait up to ``timeout`` s for it to listen."""
         self.artifacts.mkdir(parents=True, exist_ok=True)
         env = dict(self.env or os.environ)
         env.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
@@ -275,6 +286,7 @@ class MlflowServer:
             raise
 
     def stop(self) -> None:
+        """Stop the server and its workers (SIGTERM, then SIGKILL after 5 s)."""
         if self.proc is None or self.proc.poll() is not None:
             return
         os.killpg(self.proc.pid, signal.SIGTERM)

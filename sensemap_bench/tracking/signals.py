@@ -23,6 +23,8 @@ def clear_received() -> None:
 
 
 def install_sigterm():
+    """Make SIGTERM raise ``Terminated`` in this process (forked children keep the default action); returns
+    the previous handler, None off the main thread."""
     import threading
 
     if threading.current_thread() is not threading.main_thread():
@@ -62,6 +64,7 @@ def _default_sigterm_in_child() -> None:
 
 
 def restore_sigterm(previous) -> None:
+    """Put back the SIGTERM handler ``previous`` (None: leave it)."""
     if previous is not None:
         signal.signal(signal.SIGTERM, previous)
 
@@ -87,6 +90,7 @@ def install_sigint():
 
 
 def restore_sigint(previous) -> None:
+    """Put back the SIGINT handler ``previous`` (None: leave it)."""
     if previous is not None:
         signal.signal(signal.SIGINT, previous)
 

@@ -121,6 +121,7 @@ def check_sqlite_path(uri: str, create_dirs: bool = False) -> None:
 
 
 def is_locked_error(exc: BaseException) -> bool:
+    """Whether ``exc`` says the store is busy or locked, i.e. worth retrying."""
     text = str(exc).lower()
     return "database is locked" in text or "database table is locked" in text or "busy" in text
 
@@ -181,5 +182,6 @@ def ensure_experiment(client, name: str, artifact_root: str | None, uri: str) ->
 
 
 def first_line(exc: BaseException) -> str:
+    """The first line of ``exc``'s message (its type name if empty), for one-line errors."""
     text = str(exc).strip().splitlines()
     return text[0] if text else type(exc).__name__

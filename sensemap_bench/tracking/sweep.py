@@ -33,6 +33,7 @@ log = logging.getLogger(__name__)
 
 
 class SweepParentRun(Callback):
+    """Hydra callback: a parent MLflow run for a multirun sweep, closed with the status its children imply."""
     def __init__(self) -> None:
         self.client = None
         self.parent_id: str | None = None
@@ -55,6 +56,7 @@ class SweepParentRun(Callback):
             ) from None
 
     def start(self, config: DictConfig) -> None:
+        """Create the sweep's parent run in the configured store."""
         uri, experiment, artifact_root = tracking_settings(config)
         self.client = make_client(uri)
         experiment_id = ensure_experiment(self.client, experiment, artifact_root, uri)
@@ -81,10 +83,12 @@ class SweepParentRun(Callback):
         log.info("MLflow sweep parent run %s (sweep %s)", self.parent_id, sweep_id)
 
     def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
+        """Close the parent run and restore the SIGTERM handler."""
         self.close(None)
         restore_sigterm(self.previous_sigterm)
 
     def close(self, status: str | None) -> None:
+        """End the parent run with ``status`` (None: derived from its children's statuses)."""
         if self.parent_id is None or self.client is None:
             return
         parent, self.parent_id = self.parent_id, None

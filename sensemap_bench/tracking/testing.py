@@ -22,6 +22,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def sqlite_uri(path: Path) -> str:
+    """The MLflow tracking URI of the sqlite file at ``path``."""
     return f"sqlite:///{Path(path).resolve()}"
 
 
@@ -49,6 +50,7 @@ def app_env(
 
 
 def app_command(args: Sequence[str]) -> list[str]:
+    """The command line that runs the app with ``args`` in this interpreter."""
     return [sys.executable, "-m", "sensemap_bench", *args]
 
 
@@ -69,9 +71,12 @@ class Started:
     log: Path
 
     def signal(self, signum: int) -> None:
+        """Send ``signum`` to the app's whole process group."""
         os.killpg(self.proc.pid, signum)
 
     def wait(self, timeout: float) -> int:
+        """Wait up to ``timeout`` s for the app to exit and return its exit code; kill its group and re-raise
+        on timeout."""
         try:
             return self.proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
@@ -80,10 +85,12 @@ class Started:
             raise
 
     def output(self) -> str:
+        """The app's combined stdout and stderr so far."""
         return self.log.read_text(errors="replace")
 
 
 def start_app(args: Sequence[str], env: dict[str, str], cwd: Path, log: Path) -> Started:
+    """Start the app with ``args`` in its own process group, output to ``log``."""
     with open(log, "wb") as handle:
         proc = subprocess.Popen(
             app_command(args),
@@ -97,6 +104,7 @@ def start_app(args: Sequence[str], env: dict[str, str], cwd: Path, log: Path) ->
 
 
 def wait_for_file(path: Path, timeout: float, proc: subprocess.Popen | None = None) -> None:
+    """Wait until ``path`` exists and is non-empty; fail if ``proc`` exits first or ``timeout`` s pass."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if path.exists() and path.stat().st_size:
@@ -157,6 +165,7 @@ def migrated_sqlite(path: Path) -> Path:
 
 
 def count_rows(db: Path, table: str) -> int:
+    """Number of rows of ``table`` in the sqlite database ``db``."""
     import sqlite3
 
     with sqlite3.connect(db) as conn:

@@ -92,10 +92,12 @@ class MlflowTracking(L.Callback):
 
     # epoch metrics: before the checkpoint callbacks of the same hook (see module docstring)
     def on_validation_end(self, trainer, pl_module) -> None:
+        """Note that this epoch was validated, so its val metrics get logged."""
         if not trainer.sanity_checking:
             self._validated = True
 
     def on_train_epoch_end(self, trainer, pl_module) -> None:
+        """Log the epoch's train metrics (and val metrics when it was validated) at the epoch step."""
         prefixes = EPOCH_PREFIXES if self._validated else EPOCH_PREFIXES[:1]
         metrics = {k: float(v) for k, v in trainer.callback_metrics.items() if k.startswith(prefixes)}
         self._validated = False
@@ -104,6 +106,7 @@ class MlflowTracking(L.Callback):
 
     # learning rates: what the epoch about to run uses
     def on_train_epoch_start(self, trainer, pl_module) -> None:
+        """Log each optimiser's learning rate for the epoch."""
         names = getattr(pl_module, "lr_names", ("lr",))
         rates = {}
         for i, opt in enumerate(trainer.optimizers):
@@ -119,11 +122,13 @@ class MlflowTracking(L.Callback):
         return epoch % self.grid_every == 0 or epoch == trainer.max_epochs - 1
 
     def on_validation_epoch_start(self, trainer, pl_module) -> None:
+        """Start collecting samples for the prediction grid."""
         self._collected = []
 
     def on_validation_batch_end(
         self, trainer, pl_module, outputs, batch, batch_idx, dataloader_idx=0
     ) -> None:
+        """Keep samples from the batch until the grid has ``grid_samples``."""
         if not self._wants_grid(trainer) or not isinstance(outputs, Mapping):
             return
         have = sum(len(c[0]) for c in self._collected)
@@ -136,6 +141,7 @@ class MlflowTracking(L.Callback):
         self._collected.append((gt, obs, prob))
 
     def on_validation_epoch_end(self, trainer, pl_module) -> None:
+        """Log the collected samples as a ground truth / observation / prediction grid image."""
         if not self._collected or not self._wants_grid(trainer):
             return
         gt, obs, prob = (np.concatenate(parts) for parts in zip(*self._collected))
@@ -153,6 +159,7 @@ class MlflowTracking(L.Callback):
 
     # checkpoints
     def on_fit_end(self, trainer, pl_module) -> None:
+        """Log weights-only copies of the best and last checkpoints as artifacts."""
         if self.checkpoint_dir is None:
             return
         # MLflow gets weights-only copies (a third of the size); resuming uses the full local files
@@ -168,6 +175,7 @@ class MlflowTracking(L.Callback):
 
 
 def count_parameters(module: torch.nn.Module) -> dict[str, int]:
+    """Total and trainable parameter counts of ``module``, as metric names."""
     total = sum(p.numel() for p in module.parameters())
     trainable = sum(p.numel() for p in module.parameters() if p.requires_grad)
     return {"params/total": total, "params/trainable": trainable}

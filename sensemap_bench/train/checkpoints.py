@@ -99,12 +99,16 @@ class AtomicCheckpointIO(CheckpointIO):
     """Lightning ``CheckpointIO`` plugin: every ``trainer.save_checkpoint`` goes through ``atomic_torch_save``."""
 
     def save_checkpoint(self, checkpoint: dict[str, Any], path, storage_options: Any | None = None) -> None:
+        """Write ``checkpoint`` to ``path`` atomically (temp file, then rename), so a crash never leaves half
+        a file."""
         atomic_torch_save(checkpoint, path)
 
     def load_checkpoint(self, path, map_location: Callable | None = None, weights_only: bool | None = None):
+        """Read the checkpoint at ``path`` (a corrupt file raises one line naming it)."""
         return read_checkpoint(Path(path))
 
     def remove_checkpoint(self, path) -> None:
+        """Delete the checkpoint at ``path`` if it exists."""
         Path(path).unlink(missing_ok=True)
 
 
@@ -228,17 +232,22 @@ class RunCheckpoint(Checkpoint):
 
     @property
     def state_key(self) -> str:
+        """Key of this callback's state in a checkpoint, per monitored metric."""
         return f"RunCheckpoint[{self.monitor}]"
 
     @property
     def last_path(self) -> Path:
+        """Path of the latest-epoch checkpoint."""
         return self.directory / LAST
 
     @property
     def best_path(self) -> Path:
+        """Path of the best-score checkpoint."""
         return self.directory / BEST
 
     def improved(self, score: float) -> bool:
+        """Whether ``score`` beats the best so far in the monitored direction (a non-finite score never
+        does)."""
         if not math.isfinite(score):
             return False
         if self.best_score is None:
@@ -246,6 +255,8 @@ class RunCheckpoint(Checkpoint):
         return score < self.best_score if self.mode == "min" else score > self.best_score
 
     def on_train_epoch_end(self, trainer, pl_module) -> None:
+        """Save the last checkpoint and, when the monitored metric improved (or without validation), the best
+        one."""
         if trainer.sanity_checking:
             return
         epoch = int(trainer.current_epoch)
@@ -263,8 +274,10 @@ class RunCheckpoint(Checkpoint):
         trainer.save_checkpoint(self.last_path, weights_only=False)
 
     def state_dict(self) -> dict[str, Any]:
+        """Best score and epoch, saved so a resumed run keeps its best."""
         return {"best_score": self.best_score, "best_epoch": self.best_epoch, "monitor": self.monitor}
 
     def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        """Restore the best score and epoch of a resumed run."""
         self.best_score = state_dict.get("best_score")
         self.best_epoch = state_dict.get("best_epoch")

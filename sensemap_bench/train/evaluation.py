@@ -24,6 +24,8 @@ TEST_JSON = "metrics/test.json"
 
 @dataclass(frozen=True)
 class EvalSettings:
+    """How a trained model is evaluated: metric backbones' weights, seed, which perceptual metrics, latency
+    repeats and a batch limit."""
     pretrained: bool = True
     seed: int = 0
     lpips: bool = True

@@ -52,6 +52,7 @@ class LamaWeights:
 
     @classmethod
     def from_cfg(cls, node) -> LamaWeights:
+        """Weights from a config node; keys that are not fields are ignored."""
         node = {k: v for k, v in dict(node or {}).items() if k in cls.__dataclass_fields__}
         return cls(**node)
 
@@ -110,16 +111,22 @@ class LamaModule(MapPredictionModule):
     def reconstruction(
         self, pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor
     ) -> dict[str, torch.Tensor]:
+        """LaMa's reconstruction terms for probabilities ``pred``: masked L1 (known and missing cells
+        weighted apart, ``mask`` marks missing) and perceptual."""
         l1 = masked_l1(pred, target, mask, self.w.l1_known, self.w.l1_missing)
         perc = self.perceptual(pred, target) * self.w.perceptual
         return {"l1": l1, "perceptual": perc, "recon": l1 + perc}
 
     def eval_loss(self, logits: torch.Tensor, target: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        """The reconstruction loss used for validation and model selection, from ``logits`` and the
+        observation ``x``."""
         pred = torch.sigmoid(logits.float())
         return self.reconstruction(pred, target, unknown_mask(x))["recon"]
 
     # -- training ---------------------------------------------------------------------------------
     def training_step(self, batch, batch_idx):
+        """One adversarial step: the generator (reconstruction + adversarial + feature matching), then the
+        discriminator."""
         opt_g, opt_d = self.optimizers()
         x, real = split_batch(batch)
         mask = unknown_mask(x)
@@ -172,11 +179,13 @@ class LamaModule(MapPredictionModule):
         return loss_g.detach()
 
     def on_train_epoch_end(self) -> None:
+        """Step both learning-rate schedules once per epoch (manual optimisation does not)."""
         if self.w.schedule:
             for sched in self.lr_schedulers():
                 sched.step()
 
     def configure_optimizers(self):
+        """Adam for the generator and the discriminator, each with its step schedule."""
         max_epochs = self.max_epochs
         fused = self.fused
         g = OptimSettings(lr=self.w.lr_g, lr_late=self.w.lr_g * 0.1, betas=(0.9, 0.999), fused=fused)

@@ -53,6 +53,7 @@ class MapLoss(nn.Module, abc.ABC):
         """The loss and its parts for logging; must contain ``"loss"``."""
 
     def forward(self, logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        """The scalar training loss for ``logits`` against the target map."""
         return self.terms(logits, target)["loss"]
 
     #: ``"imagenet"`` / ``"random"`` for losses with a pretrained network, ``None`` otherwise.
@@ -63,6 +64,7 @@ class MSELoss(MapLoss):
     """Paper Eq. 3: mean over pixels (and the batch) of ``(sigmoid(logits) − gt)²``."""
 
     def terms(self, logits: torch.Tensor, target: torch.Tensor) -> dict[str, torch.Tensor]:
+        """MSE between the predicted probabilities and the target; the loss is the MSE."""
         prob = torch.sigmoid(logits)
         mse = F.mse_loss(prob, _as_float_target(target, prob))
         return {"mse": mse, "loss": mse}
@@ -125,6 +127,7 @@ class PerceptualLoss(nn.Module):
         self.register_load_state_dict_pre_hook(_keep_current_net)
 
     def train(self, mode: bool = True) -> PerceptualLoss:  # the loss network stays in eval mode
+        """Keep the loss network in eval mode whatever ``mode`` says; returns self."""
         return super().train(False)
 
     def _features(self, maps: torch.Tensor) -> list[torch.Tensor]:
@@ -137,6 +140,8 @@ class PerceptualLoss(nn.Module):
         return out
 
     def forward(self, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        """Feature distance between ``(B, 1, H, W)`` maps ``pred`` and ``target`` over the loss network's
+        layers (no gradient through the target)."""
         if pred.ndim != 4 or pred.shape[1] != 1:
             raise ValueError(f"PerceptualLoss: maps must be B×1×H×W, got {tuple(pred.shape)}")
         target = _as_float_target(target, pred)
@@ -185,6 +190,7 @@ class MixLoss(MapLoss):
         self.weights_tag = self.feat.weights_tag
 
     def terms(self, logits: torch.Tensor, target: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The hybrid loss: weighted sum of the MSE and the feature term, with each term for logging."""
         prob = torch.sigmoid(logits)
         target = _as_float_target(target, prob)
         mse = F.mse_loss(prob, target)

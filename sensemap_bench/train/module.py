@@ -77,10 +77,12 @@ class MapPredictionModule(L.LightningModule):
         self.strict_loading = False  # frozen loss networks are absent from checkpoints (checked below)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Logits of the wrapped model for ``x``."""
         return self.model(x)
 
     # -- training ---------------------------------------------------------------------------------
     def training_step(self, batch, batch_idx):
+        """Loss of one batch; each loss term is logged under ``train/``."""
         x, y = split_batch(batch)
         logits = self.model(x)
         terms = (
@@ -100,6 +102,7 @@ class MapPredictionModule(L.LightningModule):
         return loss
 
     def configure_optimizers(self):
+        """The configured optimiser with its per-epoch schedule."""
         opt, sched = self.optimizer_factory(self.model.parameters(), self.max_epochs)
         return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "epoch"}}
 
@@ -119,13 +122,16 @@ class MapPredictionModule(L.LightningModule):
         return self.criterion(logits, target)
 
     def on_validation_epoch_start(self) -> None:
+        """Reset the validation metrics on the module's device."""
         if self._val_metrics is not None:
             self._val_metrics.obj.to(self.device).reset()
 
     def validation_step(self, batch, batch_idx):
+        """Loss and metrics of one validation batch."""
         return self._eval_step("val", batch)
 
     def on_validation_epoch_end(self) -> None:
+        """Log the epoch's validation metrics (not during the sanity check)."""
         if self._val_metrics is None or self.trainer.sanity_checking:
             return
         for name, value in self._val_metrics.obj.compute().items():
@@ -134,6 +140,7 @@ class MapPredictionModule(L.LightningModule):
             self.log(f"val/{name}", float(value), on_step=False, on_epoch=True)
 
     def test_step(self, batch, batch_idx):
+        """Loss and metrics of one test batch."""
         return self._eval_step("test", batch)
 
     # -- checkpoints ------------------------------------------------------------------------------
@@ -146,11 +153,13 @@ class MapPredictionModule(L.LightningModule):
         self.save_hyperparameters({"model_cfg": cfg, "input_px": int(input_px), **extra}, logger=False)
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
+        """Leave the frozen metric/loss networks out of the checkpoint: they are rebuilt from their seed."""
         state = checkpoint["state_dict"]
         for key in [k for k in state if k.startswith(FROZEN_PREFIXES)]:
             del state[key]
 
     def on_load_checkpoint(self, checkpoint: dict) -> None:
+        """Raise one line if the checkpoint's keys do not fit this model."""
         check_state_keys(self, checkpoint["state_dict"])
 
 

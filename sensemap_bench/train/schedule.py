@@ -13,6 +13,7 @@ import torch
 
 @dataclass(frozen=True)
 class OptimSettings:
+    """Adam with a step schedule: ``lr`` until ``switch_fraction`` of the epochs, then ``lr_late``."""
     lr: float = 1e-3
     lr_late: float = 1e-4
     switch_fraction: float = 0.5
@@ -30,6 +31,7 @@ class OptimSettings:
 
     @classmethod
     def from_cfg(cls, node) -> OptimSettings:
+        """Settings from a config node (``betas`` as a tuple of floats)."""
         node = dict(node or {})
         if "betas" in node:
             node["betas"] = tuple(float(b) for b in node["betas"])

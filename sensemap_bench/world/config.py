@@ -25,6 +25,7 @@ SCHEMA = "schema"
 
 @dataclass
 class RobotConfig:
+    """Schema of ``world.robot``: the robot's radius and speeds."""
     radius_m: float = MISSING
     linear_speed_mps: float = MISSING
     angular_speed_rps: float = MISSING
@@ -45,6 +46,8 @@ class LidarConfig:
 
 @dataclass
 class WorldConfig:
+    """Schema of the ``world`` group: resolution, padding, robot, LiDAR and crop size, checked when the
+    config is composed."""
     meters_per_pixel: float = MISSING
     pad_px: int = MISSING
     robot: RobotConfig = field(default_factory=RobotConfig)
@@ -81,6 +84,7 @@ class WorldSettings:
 
     @staticmethod
     def from_cfg(cfg: DictConfig) -> WorldSettings:
+        """The settings from the composed ``cfg.world`` (robot radius in pixels)."""
         w = cfg.world
         mpp = float(w.meters_per_pixel)
         return WorldSettings(mpp, float(w.robot.radius_m) / mpp, int(w.crop_half_px), int(w.pad_px),

@@ -43,6 +43,7 @@ class Room:
 
     @property
     def area_m2(self) -> float:
+        """Room area in m²: of its polygon, or of its bounding box when it has none."""
         if self.polygon is not None and len(self.polygon) >= 3:
             return polygon_area(self.polygon)
         x0, y0, x1, y1 = self.bbox
@@ -50,6 +51,7 @@ class Room:
 
     @property
     def is_corridor(self) -> bool:
+        """Whether the room's category is a corridor."""
         return is_corridor(self.category)
 
 
@@ -75,14 +77,17 @@ class FloorPlan:
 
     @property
     def width_m(self) -> float:
+        """Plan width in metres (its bounding box)."""
         return self.bbox[2] - self.bbox[0]
 
     @property
     def height_m(self) -> float:
+        """Plan height in metres (its bounding box)."""
         return self.bbox[3] - self.bbox[1]
 
     @property
     def is_raster(self) -> bool:
+        """Whether the plan is an occupancy grid rather than polygons."""
         return self.occupancy is not None
 
 

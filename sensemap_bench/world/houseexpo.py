@@ -85,6 +85,8 @@ def _signed_area(p: np.ndarray) -> float:
 
 
 def load_houseexpo_bytes(raw: bytes, name: str, check_crossing: bool = True) -> FloorPlan:
+    """Parse a HouseExpo JSON document ``raw``; ``name`` appears in errors. ``check_crossing`` rejects self-
+    crossing outlines."""
     try:
         data = json.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
@@ -93,6 +95,7 @@ def load_houseexpo_bytes(raw: bytes, name: str, check_crossing: bool = True) -> 
 
 
 def load_houseexpo(path: str | Path, check_crossing: bool = True) -> FloorPlan:
+    """Read and parse the HouseExpo JSON file at ``path``."""
     path = Path(path)
     return load_houseexpo_bytes(path.read_bytes(), str(path), check_crossing)
 
@@ -116,4 +119,5 @@ def to_houseexpo_json(plan: FloorPlan) -> dict:
 
 
 def finite(x: float) -> bool:
+    """Whether ``x`` is a finite number."""
     return math.isfinite(x)

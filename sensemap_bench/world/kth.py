@@ -140,5 +140,6 @@ def _convex_hull(pts: np.ndarray) -> np.ndarray:
 
 
 def load_kth(path: str | Path) -> FloorPlan:
+    """Read and parse the KTH floor plan file at ``path``."""
     path = Path(path)
     return parse_kth(path.read_bytes(), str(path))

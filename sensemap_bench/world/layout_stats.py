@@ -14,6 +14,7 @@ from sensemap_bench.world.raster import plan_to_grid
 
 @dataclass(frozen=True)
 class PlanStats:
+    """Layout figures of one floor plan, to compare the procedural plans with the real datasets."""
     source: str
     map_id: str
     rooms: int
@@ -25,6 +26,7 @@ class PlanStats:
 
 
 def plan_stats(plan: FloorPlan, meters_per_pixel: float = 0.0625) -> PlanStats:
+    """Layout figures of ``plan``; the free share is measured on its raster at ``meters_per_pixel``."""
     areas = np.array([r.area_m2 for r in plan.rooms], dtype=np.float64)
     corr = np.array([r.is_corridor for r in plan.rooms], dtype=bool)
     total = float(areas.sum())
@@ -35,6 +37,7 @@ def plan_stats(plan: FloorPlan, meters_per_pixel: float = 0.0625) -> PlanStats:
 
 
 def summarise(stats: Iterable[PlanStats]) -> dict[str, float]:
+    """Mean and spread of each figure over ``stats``, plus the plan count; empty for no plans."""
     rows = list(stats)
     if not rows:
         return {}
@@ -48,4 +51,5 @@ def summarise(stats: Iterable[PlanStats]) -> dict[str, float]:
 
 
 def as_dict(s: PlanStats) -> dict:
+    """``s`` as a plain dict, for CSV and JSON."""
     return asdict(s)

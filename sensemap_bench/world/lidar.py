@@ -55,14 +55,17 @@ class Scan:
 
     @property
     def free(self) -> np.ndarray:
+        """Cells seen free."""
         return self.labels == SEEN_FREE
 
     @property
     def obstacle(self) -> np.ndarray:
+        """Cells seen as obstacle."""
         return self.labels >= SEEN_OBSTACLE
 
     @property
     def seen(self) -> np.ndarray:
+        """Cells the scan saw at all."""
         return self.labels != UNSEEN
 
     def to_full(self, shape: tuple[int, int]) -> np.ndarray:
@@ -310,6 +313,7 @@ class Lidar:
 
     @property
     def angular_resolution_deg(self) -> float:
+        """Angle between neighbouring beams, in degrees."""
         return 360.0 / self.beams
 
     def _run(self, grid: np.ndarray, pose: Pose, obs: np.ndarray | None) -> Scan:

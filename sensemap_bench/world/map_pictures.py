@@ -30,6 +30,7 @@ def _write(path: str | Path, img: np.ndarray, scale: int = 1) -> Path:
 
 
 def grid_image(grid: np.ndarray, start_mask: np.ndarray | None = None) -> np.ndarray:
+    """RGB image of ``grid``: free white, occupied black, ``start_mask`` cells light green."""
     img = np.where(grid[..., None] == 0, 255, 0).astype(np.uint8).repeat(3, axis=2)
     if start_mask is not None:
         img[start_mask] = (210, 245, 210)
@@ -46,6 +47,7 @@ def obs_image(obs: np.ndarray) -> np.ndarray:
 
 
 def render_grid(world: WorldMap | np.ndarray, path: str | Path, scale: int = 1, show_start: bool = True) -> Path:
+    """Save a map (with its start area when ``show_start``) as a PNG scaled by ``scale``; returns the path."""
     if isinstance(world, WorldMap):
         return _write(path, grid_image(world.grid, world.start_mask if show_start else None), scale)
     return _write(path, grid_image(world), scale)
@@ -74,6 +76,8 @@ def render_plan(plan: FloorPlan, path: str | Path, meters_per_pixel: float = 0.0
 
 
 def render_observation(obs: np.ndarray, path: str | Path, pose: Pose | None = None, scale: int = 1) -> Path:
+    """Save an observation map (with the robot's ``pose`` drawn, if given) as a PNG scaled by ``scale``;
+    returns the path."""
     img = obs_image(obs)
     if scale > 1:
         img = cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)

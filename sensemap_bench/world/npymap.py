@@ -18,6 +18,8 @@ from sensemap_bench.world.outside import apply_outside
 
 def load_npy_map(path: str | Path, resolution: float, free_values: tuple[float, ...] = (0,),
                  free_below: float | None = None, outside: str = "none", mask: str = "auto") -> FloorPlan:
+    """Load a 2-D ``.npy`` occupancy grid at ``resolution`` m/px: cells equal to a ``free_values`` entry (or
+    below ``free_below``) are free; ``outside``/``mask`` say how cells outside the building are treated."""
     path = Path(path)
     try:
         arr = np.load(path, allow_pickle=False)

@@ -29,6 +29,7 @@ MASK_SUFFIXES = (".mask.png", ".mask.npy")
 
 
 def check_modes(owner: str, outside: str, mask: str) -> None:
+    """Raise one line naming ``owner`` if ``outside`` or ``mask`` is not a known mode."""
     if outside not in OUTSIDE_MODES:
         raise ValueError(f"{owner}.outside: expected one of {OUTSIDE_MODES}, got {outside!r}")
     if mask not in MASK_MODES:

@@ -25,6 +25,7 @@ KINDS = ("office", "hospital", "apartment")
 
 
 def u(metres: float) -> int:
+    """``metres`` in grid units of the generator, rounded."""
     return int(round(metres / UNIT))  # noqa: RUF046 - numpy<2 scalars round to float
 
 
@@ -257,6 +258,8 @@ def generate_houseexpo(kind: str, seed: int, index: int = 0) -> dict:
 
 
 def generate(kind: str, seed: int, index: int = 0) -> FloorPlan:
+    """Procedural floor plan number ``index`` of ``kind`` for ``seed``: the same arguments give the same
+    plan."""
     rec = generate_houseexpo(kind, seed, index)
     plan = parse_houseexpo(rec, f"procedural:{rec['id']}", check_crossing=False)
     return FloorPlan(id=plan.id, source="procedural", bbox=plan.bbox, free_polygons=plan.free_polygons,

@@ -38,10 +38,12 @@ class WorldMap:
 
     @property
     def free_mask(self) -> np.ndarray:
+        """Mask of the free cells."""
         return self.grid == GRID_FREE
 
     @property
     def shape(self) -> tuple[int, int]:
+        """Grid shape (rows, cols)."""
         return self.grid.shape  # type: ignore[return-value]
 
     @cached_property

@@ -37,6 +37,7 @@ class Robot:
         self._cache_key, self._clearance = id(grid), clearance
 
     def is_free(self, grid: np.ndarray, x: float, y: float) -> bool:
+        """Whether the robot's disc at (``x``, ``y``) px fits in the free space of ``grid``."""
         ok = self.free_points(grid, np.array([[x, y]], dtype=np.float64))
         return bool(ok[0])
 

@@ -55,6 +55,8 @@ def _number(name: str, key: str, value) -> float:
 
 
 def load_rosmap(yaml_path: str | Path, outside: str = "none", mask: str = "auto") -> FloorPlan:
+    """Load a ROS map (YAML + image) as a floor plan; ``outside``/``mask`` say how cells outside the building
+    are treated."""
     yaml_path = Path(yaml_path)
     name = str(yaml_path)
     try:

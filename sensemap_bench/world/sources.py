@@ -46,6 +46,7 @@ class ProceduralSource:
             yield generate(self._kind(i), self.seed, i)
 
     def houseexpo_records(self) -> Iterator[dict]:
+        """The source's procedural plans as HouseExpo JSON records, in index order."""
         for i in range(self.n_plans):
             yield generate_houseexpo(self._kind(i), self.seed, i)
 
@@ -120,6 +121,7 @@ class HouseExpoSource:
         return len(self.ids)
 
     def entries(self) -> list[tuple[str, Callable[[], FloorPlan]]]:
+        """(name, loader) per plan, from the archive or the JSON folder; plans are loaded only when called."""
         if self.archive is not None:
             return [(f"{self.archive}:{self._members[i]}", lambda i=i: self._load_member(i)) for i in self.ids]
         return [(str(self.json_dir / f"{i}.json"),
@@ -175,6 +177,7 @@ class KTHSource:
         return plan
 
     def entries(self) -> list[tuple[str, Callable[[], FloorPlan]]]:
+        """(name, loader) per KTH file; plans are loaded only when called."""
         return [(str(f), lambda f=f: self._load(f)) for f in self.files]
 
     def __iter__(self) -> Iterator[FloorPlan]:
@@ -202,6 +205,7 @@ class RosMapSource:
         return len(self.files)
 
     def entries(self) -> list[tuple[str, Callable[[], FloorPlan]]]:
+        """(name, loader) per ROS map YAML; maps are loaded only when called."""
         return [(str(f), lambda f=f: load_rosmap(f, self.outside, self.mask)) for f in self.files]
 
     def __iter__(self) -> Iterator[FloorPlan]:
@@ -236,6 +240,7 @@ class NpyMapSource:
         return load_npy_map(f, self.resolution, self.free_values, self.free_below, self.outside, self.mask)
 
     def entries(self) -> list[tuple[str, Callable[[], FloorPlan]]]:
+        """(name, loader) per ``.npy`` file; maps are loaded only when called."""
         return [(str(f), lambda f=f: self._load(f)) for f in self.files]
 
     def __iter__(self) -> Iterator[FloorPlan]:

@@ -27,6 +27,7 @@ GRID_OBSTACLE: int = 1
 
 @dataclass(frozen=True)
 class Pose:
+    """Robot pose in pixel coordinates (``x`` column, ``y`` row) with heading ``theta`` in radians."""
     x: float
     y: float
     theta: float = 0.0
