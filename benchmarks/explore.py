@@ -192,8 +192,8 @@ def choose(prob, free, unknown, dist) -> tuple:
 
 
 def bench_frontier(res: dict, repeats: int, warmup: int, python_ref: bool) -> None:
-    """Time frontier detection and clustering against its reference (and the pure-Python one when
-    ``python_ref``); writes into ``res``."""
+    """Time frontier clustering and target choice against the scipy.ndimage reference (and the per-cell
+    Python loops when ``python_ref``), checking both agree; writes into ``res``."""
     prob, free, unknown, dist = frontier_inputs()
     fns = {"ours": lambda: choose(prob, free, unknown, dist),
            "scipy": lambda: find_clusters_scipy(prob, free, unknown, dist, W_PROB, W_DIS, MPP)}
@@ -229,7 +229,8 @@ def bench_frontier(res: dict, repeats: int, warmup: int, python_ref: bool) -> No
 
 
 def bench_step(res: dict, max_steps: int) -> None:
-    """Time one explorer step (observe + plan) over up to ``max_steps`` steps; writes into ``res``."""
+    """Mean time per step (scan, fusion, planning; prediction left out) of a frontier and an oracle SenseMap
+    episode of up to ``max_steps`` steps on a 640 px map; writes into ``res``."""
     world = fit_square("office", 0, 3, 640)
     ex = SenseMapExplorer(GroundTruthPredictor(world.grid), crop_px=640)
     start = world.sample_start(np.random.default_rng(2))

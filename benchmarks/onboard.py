@@ -263,8 +263,8 @@ GRID = [(64, 1), (64, 4), (128, 1), (64, 2), (64, 8), (128, 4)]  # most telling 
 
 def predict_every_study(model, res: dict, settings_: DeploySettings, calib: np.ndarray, episodes: int,
                         max_time_s: float, out: Path, grid: list[tuple[int, int]] = GRID) -> None:
-    """Exploration episodes that predict every k steps for each (k, crop) in ``grid``: how prediction
-    frequency trades time for coverage; writes into ``res`` and ``out``."""
+    """Exploration episodes with ``model`` predicting every k steps, for each (input px, k) in ``grid``:
+    how prediction frequency trades time for coverage; writes into ``res`` (and saves to ``out``)."""
     from sensemap_bench.explore.episode import EpisodeSettings, run_episode
     from sensemap_bench.explore.predictor import ModelPredictor
     from sensemap_bench.explore.sensemap_explorer import SenseMapExplorer

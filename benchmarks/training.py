@@ -150,7 +150,7 @@ class TrainPath:
         self.rates: list[float] = []
 
     def __call__(self) -> float:
-        """One timed pass over the training step path; returns its wall time in seconds."""
+        """One Lightning fit of warm-up + timed batches; returns the timed batches' samples/s (also kept in ``rates``)."""
         torch.set_num_threads(self.threads)
         timer = Timer(self.warm)
         trainer = L.Trainer(
@@ -203,8 +203,8 @@ def memory_child(case: str, size: int, batch: int, meta: bool) -> dict:
 
 
 def measure_memory(cases: list[str], batch: int, meta_640: bool, timeout: int) -> dict[str, object]:
-    """Peak training memory of each case at ``batch`` (and at 640 px on the meta device when ``meta_640``),
-    each in a fresh process stopped after ``timeout`` s."""
+    """Peak memory of one training step of each case, at the demo and the paper's size and batch 1 and
+    ``batch`` (the 640 px ones on the meta device when ``meta_640``), each in a fresh process with ``timeout`` s."""
     out: dict[str, object] = {}
     for case in cases:
         for size in (DEMO_SIZE, PAPER["size"]):
@@ -236,7 +236,8 @@ def paper_hours(rate_640: float) -> float:
 
 def bench_case(case: str, root: Path, names: list[str], batch: int, batches: int, repeats: int,
                warm_fits: int, extra: list[str]) -> dict:
-    """Time one case's training steps and fits on the dataset at ``root``; returns its timings."""
+    """Samples/s of one case's tuned and plain fp32-eager fits, interleaved, on the dataset at ``root``;
+    returns the medians with threads, precision, FLOPs per sample and settings."""
     model, loss = split_case(case)
     tuned_cfg = model_cfg(model, loss, [f"datamodule.batch_size={batch}", *extra])
     plain_cfg = model_cfg(model, loss, [f"datamodule.batch_size={batch}", *PLAIN, *extra])

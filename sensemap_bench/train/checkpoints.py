@@ -104,7 +104,7 @@ class AtomicCheckpointIO(CheckpointIO):
         atomic_torch_save(checkpoint, path)
 
     def load_checkpoint(self, path, map_location: Callable | None = None, weights_only: bool | None = None):
-        """Read the checkpoint at ``path`` (a corrupt file raises one line naming it)."""
+        """Read the checkpoint at ``path`` on CPU; an incomplete one raises ``CheckpointError`` naming it."""
         return read_checkpoint(Path(path))
 
     def remove_checkpoint(self, path) -> None:

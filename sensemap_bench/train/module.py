@@ -153,7 +153,7 @@ class MapPredictionModule(L.LightningModule):
         self.save_hyperparameters({"model_cfg": cfg, "input_px": int(input_px), **extra}, logger=False)
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
-        """Leave the frozen metric/loss networks out of the checkpoint: they are rebuilt from their seed."""
+        """Leave the frozen loss networks (``FROZEN_PREFIXES``) out of the checkpoint: they are rebuilt."""
         state = checkpoint["state_dict"]
         for key in [k for k in state if k.startswith(FROZEN_PREFIXES)]:
             del state[key]

@@ -37,7 +37,7 @@ def plan_stats(plan: FloorPlan, meters_per_pixel: float = 0.0625) -> PlanStats:
 
 
 def summarise(stats: Iterable[PlanStats]) -> dict[str, float]:
-    """Mean and spread of each figure over ``stats``, plus the plan count; empty for no plans."""
+    """Median and mean of each figure over ``stats``, plus the plan count; empty for no plans."""
     rows = list(stats)
     if not rows:
         return {}

@@ -25,7 +25,7 @@ KINDS = ("office", "hospital", "apartment")
 
 
 def u(metres: float) -> int:
-    """``metres`` in grid units of the generator, rounded."""
+    """``metres`` in the generator's lattice cells (``UNIT`` m each), rounded."""
     return int(round(metres / UNIT))  # noqa: RUF046 - numpy<2 scalars round to float
 
 
