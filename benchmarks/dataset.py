@@ -60,8 +60,8 @@ def preset_samples(overrides: list[str]) -> int:
 
 
 def run(overrides: list[str], workers: int, tmp: Path, tag: str, res: dict) -> dict:
-    """Build the dataset for ``overrides`` in a fresh process with ``workers``; returns its timings and peak
-    memory, also stored in ``res`` under ``tag``."""
+    """Build the dataset for ``overrides`` in a fresh process with ``workers``; returns the build record, and
+    writes its throughput and peak memory into ``res`` under keys ending in ``tag``."""
     r, mem = in_fresh_process(measure, overrides, workers, str(tmp / tag))
     res[f"samples_per_s_{tag}"] = round(r["samples"] / r["seconds"], 3)
     res[f"build_seconds_{tag}"] = round(r["seconds"], 1)

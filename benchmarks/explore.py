@@ -280,8 +280,8 @@ def demo_predictor():
 
 
 def bench_episodes(res: dict, n: int, max_steps: int = 20000) -> None:
-    """Time ``n`` whole demo episodes of at most ``max_steps`` steps with the demo predictor; writes into
-    ``res``."""
+    """Episodes per minute and prediction time of ``n`` demo episodes (at most ``max_steps`` steps each)
+    with the demo predictor; writes into ``res``."""
     pred, which = demo_predictor()
     res["demo_model"] = which
     plans = [generate(k, 0, i) for i, k in enumerate(["office", "apartment", "hospital", "apartment"])][:n]

@@ -42,8 +42,8 @@ def corner_cells(passable: np.ndarray) -> tuple[tuple[int, int], tuple[int, int]
 
 
 def lattice_office(n: int = 640) -> np.ndarray:
-    """An ``n`` x ``n`` grid of rooms and doors in a regular lattice: a worst case for A* with many equal-
-    cost paths."""
+    """An ``n`` x ``n`` grid of 80 px rooms with two doors in every wall: a regular lattice with many
+    equal-cost paths, a hard case for A*."""
     g = np.zeros((n, n), np.uint8)
     g[0, :] = g[-1, :] = g[:, 0] = g[:, -1] = 1
     for k in range(40, n, 80):

@@ -68,7 +68,7 @@ BF16_MIN_CORR = 0.99
 
 
 def observation(size: int, seed: int = 0) -> torch.Tensor:
-    """A seeded random one-hot ``(1, 3, size, size)`` observation (free, occupied, unknown channels)."""
+    """A ``(1, 3, size, size)`` one-hot observation of seeded random labels."""
     g = torch.Generator().manual_seed(seed)
     labels = torch.randint(0, 3, (1, size, size), generator=g)
     return torch.nn.functional.one_hot(labels, 3).permute(0, 3, 1, 2).float()

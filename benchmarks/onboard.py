@@ -236,8 +236,8 @@ def step_ms_640(steps: int, side: int = BIG_PX) -> float:
 
 
 def table6_hours(res: dict, model: str, step_ms: float, paper_steps: int) -> None:
-    """Project ``model``'s Table 6 episode time on this machine from its per-step latency ``step_ms`` and the
-    paper's ``paper_steps``; writes into ``res``."""
+    """Hours the paper's Table 6 episodes would take here: for each backend the fastest precision within the
+    SSIM tolerance, plus the explorer's own ``step_ms``, times ``paper_steps`` per episode; writes into ``res``."""
     lat, ssim_d = res["latency_ms"][model], res["ssim_delta"][model]
     out, chosen = {}, {}
     for backend, by_prec in lat.items():

@@ -54,7 +54,7 @@ def _oracle():
 
 
 def maps(n: int, size: int = 1280, seed: int = 0):
-    """``n`` seeded procedural maps rasterised at ``size`` px."""
+    """``n`` seeded procedural maps, each centred in a ``size`` x ``size`` grid, with its start-area mask."""
     out = []
     kinds = ["office", "hospital"]
     for i in range(n):
@@ -70,7 +70,7 @@ def maps(n: int, size: int = 1280, seed: int = 0):
 
 
 def cases(n_maps: int, poses_per_map: int) -> list[tuple[np.ndarray, Pose]]:
-    """``poses_per_map`` seeded free poses on each of ``n_maps`` maps, as (grid, pose) pairs."""
+    """``poses_per_map`` seeded poses in the start area of each of ``n_maps`` maps, as (grid, pose) pairs."""
     rng = np.random.default_rng(0)
     out = []
     for g, sm in maps(n_maps):
