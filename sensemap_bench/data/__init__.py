@@ -10,8 +10,8 @@ from pathlib import Path
 
 
 def ensure_dataset(cfg, progress: bool = True, require_splits: bool = False) -> Path:
-    """Return the dataset folder for ``cfg``, building it first if it is missing or stale (lazy import keeps
-    ``data`` light)."""
+    """Return the dataset folder for ``cfg``, built first if needed (the builder is imported here, so
+    importing ``sensemap_bench.data`` stays light)."""
     from sensemap_bench.data.builder import ensure_dataset as _ensure
 
     return _ensure(cfg, progress=progress, require_splits=require_splits)

@@ -173,7 +173,7 @@ class SenseMapDataModule(LightningDataModule):
         self.test_set: SenseMapDataset | None = None
 
     def setup(self, stage: str | None = None) -> None:
-        """Open the train/val/test splits once; later calls are no-ops."""
+        """Open the splits once (val carved out of train by map, seeded); later calls are no-ops."""
         if self.train_set is not None:
             return
         index = layout.load_index(self.root, verify=self.validate)
@@ -222,12 +222,12 @@ class SenseMapDataModule(LightningDataModule):
         return self._loader(self.train_set, shuffle=True, salt=1)
 
     def val_dataloader(self) -> DataLoader:
-        """Loader over the val split, in manifest order."""
+        """Unshuffled loader over the val split."""
         self.setup()
         return self._loader(self.val_set, shuffle=False, salt=2)
 
     def test_dataloader(self) -> DataLoader:
-        """Loader over the test split, in manifest order."""
+        """Unshuffled loader over the test split."""
         self.setup()
         return self._loader(self.test_set, shuffle=False, salt=3)
 

@@ -157,8 +157,8 @@ def input_px_of(cfg: DictConfig | Mapping[str, Any]) -> int:
 
 
 def spec_hash(spec: Mapping[str, Any]) -> str:
-    """Hex digest of a dataset spec as canonical JSON: equal specs give equal hashes whatever their key
-    order."""
+    """Short hex SHA-256 (``HASH_LEN`` characters) of a dataset spec as canonical JSON: equal specs hash
+    equally whatever their key order."""
     text = json.dumps(spec, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:HASH_LEN]
 

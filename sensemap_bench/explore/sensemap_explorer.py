@@ -122,7 +122,8 @@ class SenseMapExplorer(FrontierExplorerBase):
         return self.prob
 
     def classify(self, m: np.ndarray):
-        """Split probability map ``m`` into free and occupied masks by the threshold ``tau``."""
+        """Split probability map ``m`` into (free, unknown, obstacle) masks: free below ``tau``, obstacle
+        above ``nu``."""
         free = m < self.tau
         obstacle = m > self.nu
         return free, ~(free | obstacle), obstacle
@@ -164,8 +165,8 @@ class GroundTruthPredictor:
         self.origin = (int(r0), int(c0))
 
     def __call__(self, onehot: np.ndarray) -> np.ndarray:
-        """The ground-truth map under the crop at the current origin: an oracle predictor for upper bounds
-        and tests."""
+        """The ground-truth map under the crop at the current origin (occupied outside the map): an oracle
+        predictor for upper bounds and tests."""
         side = onehot.shape[-1]
         r0, c0 = self.origin
         out = np.ones((side, side), dtype=np.float32)

@@ -42,25 +42,26 @@ class ConfusionCounts:
 
     @property
     def iou(self) -> float:
-        """Intersection over union, tp / (tp + fp + fn)."""
+        """Intersection over union, tp / (tp + fp + fn); 1.0 when the denominator is 0 (nothing to get
+        wrong)."""
         den = self.tp + self.fp + self.fn
         return self.tp / den if den else 1.0
 
     @property
     def f1(self) -> float:
-        """F1 score, 2tp / (2tp + fp + fn)."""
+        """F1 score, 2tp / (2tp + fp + fn); 1.0 when the denominator is 0 (nothing to get wrong)."""
         den = 2 * self.tp + self.fp + self.fn
         return 2 * self.tp / den if den else 1.0
 
     @property
     def precision(self) -> float:
-        """Precision, tp / (tp + fp)."""
+        """Precision, tp / (tp + fp); 1.0 when the denominator is 0 (nothing to get wrong)."""
         den = self.tp + self.fp
         return self.tp / den if den else 1.0
 
     @property
     def recall(self) -> float:
-        """Recall, tp / (tp + fn)."""
+        """Recall, tp / (tp + fn); 1.0 when the denominator is 0 (nothing to get wrong)."""
         den = self.tp + self.fn
         return self.tp / den if den else 1.0
 

@@ -19,8 +19,8 @@ class MapPredictor(nn.Module):
     in_channels: int = 3
 
     def check_input(self, x: torch.Tensor) -> None:
-        """Raise one line naming the expected ``(B, in_channels, H, W)`` shape if ``x`` does not fit the
-        model."""
+        """Raise one line if ``x`` is not ``(B, in_channels, H, W)`` with H and W multiples of
+        ``size_multiple``."""
         if x.ndim != 4 or x.shape[1] != self.in_channels:
             raise ValueError(
                 f"{type(self).__name__} expects input B×{self.in_channels}×H×W, got {tuple(x.shape)}"

@@ -74,7 +74,8 @@ class ConvReLU(nn.Module):
         return hit[1], hit[2]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """Conv + ReLU, using the fused fast path when the input allows it."""
+        """Conv + ReLU: one fused oneDNN kernel for CPU inference (no grad, not compiling, exporting or
+        tracing), else the plain modules."""
         fast = (
             x.device.type == "cpu"
             and not torch.is_grad_enabled()

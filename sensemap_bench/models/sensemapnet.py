@@ -215,7 +215,7 @@ class SenseMapNet(MapPredictor):
         return parts
 
     def decode(self, skips: list[torch.Tensor], parts: list[torch.Tensor]) -> torch.Tensor:
-        """Decode the UNet ``skips`` with the ViT branch's ``parts`` added at their levels; returns the
+        """Decode the UNet ``skips``, concatenating the projected ViT ``parts`` at their levels; returns the
         logits."""
         context = {lvl: proj(p) for lvl, proj, p in zip(self.part_levels, self.part_projs, parts)}
         bottom = len(skips) - 1

@@ -146,7 +146,7 @@ def decode_png(path: Path, data: bytes) -> np.ndarray:
 
 
 def read_bytes(path: Path) -> bytes:
-    """Read a sample file; a missing or unreadable file raises one line naming it."""
+    """Read a sample file; a missing one raises ``LayoutError`` naming it."""
     try:
         return path.read_bytes()
     except FileNotFoundError:
