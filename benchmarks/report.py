@@ -2,7 +2,7 @@
 
     python benchmarks/report.py [--out reports/bench/report.json]
 
-The store is the report tests' known MLflow store (``tests/report/report_store.py``: every Table 4/5
+The store is the report tests' known MLflow store (``tests/helpers/report_store.py``: every Table 4/5
 row but one, three explorers with coverage curves and final-map PNGs, training image grids, a stats
 run, plus runs the report must skip), built in a temp folder; the ``demo`` study's report (Markdown,
 HTML, LaTeX, CSV, figures) is then built in a fresh process. Keys: ``memory_mb.report_build`` (peak
@@ -21,7 +21,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
-sys.path.insert(0, str(ROOT / "tests" / "report"))
 
 from timing import in_fresh_process  # noqa: E402
 
@@ -43,7 +42,7 @@ def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "reports" / "bench" / "report.json"))
     args = ap.parse_args(argv)
-    from report_store import EXPERIMENT, build_store
+    from tests.helpers.report_store import EXPERIMENT, build_store
 
     with tempfile.TemporaryDirectory(prefix="bench-report-") as tmp:
         store = build_store(Path(tmp) / "store")

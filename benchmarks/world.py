@@ -47,8 +47,7 @@ SCAN_REPEATS, SCAN_WARMUP = 3, 1
 
 def _oracle():
     """The oracle lives with the tests (tests/world/lidar_oracle.py); import it from there."""
-    sys.path.insert(0, str(ROOT / "tests" / "world"))
-    from lidar_oracle import visible_cells
+    from tests.world.lidar_oracle import visible_cells
 
     return visible_cells
 

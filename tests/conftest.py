@@ -54,16 +54,25 @@ def no_hydra_state_between_tests():
 
 
 @pytest.fixture(scope="session")
+def compose():
+    """``compose(*overrides, hydra=False)``: the project's config as the app composes it, with overrides
+    (``hydra=True`` keeps the ``hydra`` node). The one way tests compose configs."""
+    from tests.helpers.config import compose_config
+
+    return compose_config
+
+
+@pytest.fixture(scope="session")
 def store_template(tmp_path_factory):
     """One migrated MLflow sqlite file per session (per xdist worker), copied into every test's store."""
-    from sensemap_bench.tracking.testing import migrated_sqlite  # imported after the thread settings above
+    from tests.helpers.app import migrated_sqlite  # imported after the thread settings above
 
     return migrated_sqlite(tmp_path_factory.getbasetemp() / "template.db")
 
 
 @pytest.fixture
 def store(tmp_path, store_template):
-    """An isolated project root with its own sqlite store (see sensemap_bench.tracking.testing)."""
-    from sensemap_bench.tracking.testing import isolated_store
+    """An isolated project root with its own sqlite store (see tests.helpers.app)."""
+    from tests.helpers.app import isolated_store
 
     return isolated_store(tmp_path, template=store_template)

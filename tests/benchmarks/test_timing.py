@@ -9,16 +9,14 @@ loops) and record the settings and the reference kinds in their JSON.
 from __future__ import annotations
 
 import ast
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
-sys.path.insert(0, str(BENCH))
+from benchmarks.timing import Timing, in_fresh_process, interleaved, ratio, settings
 
-from timing import Timing, in_fresh_process, interleaved, ratio, settings  # noqa: E402
+BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
 
 #: The benchmarks whose comparisons go through ``timing`` (training.py and onboard.py belong to
 #: issues 14 and 20; add them here once they do).

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import sys
 import urllib.request
 
 import pytest
@@ -15,10 +14,8 @@ from selenium.webdriver.support.ui import WebDriverWait
 
 from sensemap_bench.tracking.run import tracked_run
 from sensemap_bench.tracking.server import free_port
-from sensemap_bench.tracking.testing import REPO, TEST_SEARCHPATH, run_app, start_ui
-
-sys.path.insert(0, str(REPO / "tests" / "train"))  # the training tests' tiny dataset
-from train_helpers import make_tiny_dataset
+from tests.helpers.app import TEST_SEARCHPATH, run_app, start_ui
+from tests.helpers.data import make_tiny_dataset
 
 SSIM = {0: 0.61, 1: 0.62, 2: 0.63}
 SWEEP = ("train unet+mse demo #0", "train unet+mix demo #1")

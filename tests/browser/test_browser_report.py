@@ -2,15 +2,11 @@
 
 from __future__ import annotations
 
-import sys
-
 import pytest
 from selenium.webdriver.common.by import By
 
-from sensemap_bench.tracking.testing import REPO, app_env, run_app
-
-sys.path.insert(0, str(REPO / "tests" / "report"))  # the report tests' store of known runs
-from report_store import TRAIN, build_store
+from tests.helpers.app import app_env, run_app
+from tests.helpers.report_store import TRAIN, build_store
 
 
 @pytest.mark.slow

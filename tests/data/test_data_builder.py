@@ -6,10 +6,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
 
-from sensemap_bench.config import conf_dir
 from sensemap_bench.data import builder, identity, layout
+from tests.helpers.config import compose_config
+from tests.helpers.maps import SHARED_DATA
 
 NO_SOURCE = [
     "dataset.samples=24", "dataset.crop_size=32", "dataset.sample_every_k=3", "dataset.samples_per_episode=3",
@@ -19,8 +19,7 @@ TINY = [*NO_SOURCE, "dataset.source.n_plans=12", "dataset.source.kinds=[apartmen
 
 
 def tiny_cfg(tmp_path: Path, *extra: str, base: list[str] = TINY):
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        return compose("config", overrides=[*base, f"paths.datasets={tmp_path}", *extra])
+    return compose_config(*base, f"paths.datasets={tmp_path}", *extra)
 
 
 def tree_bytes(root: Path) -> dict[str, bytes]:
@@ -155,8 +154,7 @@ def test_existing_folder_dataset(tiny_dataset, tmp_path):
 
 @pytest.mark.realdata
 def test_real_kth_and_houseexpo_plans(tmp_path):
-    shared = Path(__file__).resolve().parents[3] / "shared" / "data"
-    cfg = tiny_cfg(tmp_path, "dataset=kth_houseexpo", f"paths.shared_data={shared}", "dataset.samples=8",
+    cfg = tiny_cfg(tmp_path, "dataset=kth_houseexpo", f"paths.shared_data={SHARED_DATA}", "dataset.samples=8",
                    "dataset.samples_per_episode=2", "dataset.workers=2", "dataset.crop_size=64",
                    "world.lidar.range_px=32", base=NO_SOURCE)
     report = builder.build_dataset(cfg, progress=False)
@@ -171,9 +169,9 @@ def test_interleaved_sources_each_keep_the_split_ratio(tmp_path):
     to one source (test positions 3, 7, 11, ... are all odd). Each source keeps its own 75/25."""
     from collections import Counter
 
-    from sensemap_bench.data.simulate import iter_jobs
-
     from omegaconf import OmegaConf
+
+    from sensemap_bench.data.simulate import iter_jobs
 
     cfg = tiny_cfg(tmp_path)
     OmegaConf.set_struct(cfg, False)
@@ -226,7 +224,7 @@ def test_paper_preset_composes_a_kth_only_dataset(tmp_path):
 
 
 @pytest.mark.realdata
-def test_paper_preset_explores_kth_test_maps():
+def test_paper_preset_explores_kth_test_maps(compose):
     """Table 6's maps come from KTH's test split under experiment=paper."""
     from itertools import islice
 
@@ -234,10 +232,7 @@ def test_paper_preset_explores_kth_test_maps():
     from sensemap_bench.data.simulate import iter_jobs
     from sensemap_bench.tasks.explore import WorldSettings, test_worlds
 
-    shared = Path(__file__).resolve().parents[3] / "shared" / "data"
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        cfg = compose("config", overrides=["task=explore", "experiment=paper", f"paths.shared_data={shared}",
-                                           "task.maps=2"])
+    cfg = compose("task=explore", "experiment=paper", f"paths.shared_data={SHARED_DATA}", "task.maps=2")
     worlds = test_worlds(cfg, WorldSettings.from_cfg(cfg), int(cfg.task.maps))
     assert len(worlds) == 2 and {w.source for w in worlds} == {"kth"}
     tests = (j.map_id for j in iter_jobs(cfg) if split_of(j.source_index, 0.75) == "test")

@@ -8,7 +8,7 @@ from sensemap_bench.explore.render import final_maps_image
 from sensemap_bench.explore.sensemap_explorer import GroundTruthPredictor, SenseMapExplorer
 from sensemap_bench.world.lidar import Lidar
 from sensemap_bench.world.types import Pose
-from tests.explore.conftest import make_world
+from tests.helpers.maps import make_world
 
 
 def room_grid(h=70, w=110):

@@ -6,23 +6,19 @@ import csv
 
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
 from mlflow.tracking import MlflowClient
 
 from sensemap_bench.app import run_task
-from sensemap_bench.config import conf_dir
 
 TINY = ["task=explore", "task.maps=1", "task.starts=2", "task.workers=2", "task.pngs=1", "task.progress=false",
         "task.episode.max_time_s=600", "dataset.source.n_plans=8", "+dataset.source.kinds=[apartment]", "world.lidar.range_px=48",
         "world.lidar.beams=240"]
 
 
-def run(tmp_path, monkeypatch, *extra):
+def run(compose, tmp_path, monkeypatch, *extra):
     monkeypatch.setenv("SENSEMAP_ROOT", str(tmp_path))
     uri = f"sqlite:///{tmp_path}/mlflow.db"
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        cfg = compose("config", overrides=[*TINY, f"tracking.uri={uri}",
-                                           f"tracking.artifact_root={tmp_path}/art", *extra])
+    cfg = compose(*TINY, f"tracking.uri={uri}", f"tracking.artifact_root={tmp_path}/art", *extra)
     summary = run_task(cfg)
     client = MlflowClient(tracking_uri=uri)
     exp = client.get_experiment_by_name(cfg.tracking.experiment)
@@ -31,8 +27,8 @@ def run(tmp_path, monkeypatch, *extra):
 
 
 @pytest.mark.slow
-def test_explore_task_logs_rows_curves_pngs_and_oracle_beats_frontier(tmp_path, monkeypatch):
-    base, client, run_f = run(tmp_path, monkeypatch, "explorer=frontier")
+def test_explore_task_logs_rows_curves_pngs_and_oracle_beats_frontier(compose, tmp_path, monkeypatch):
+    base, client, run_f = run(compose, tmp_path, monkeypatch, "explorer=frontier")
     assert run_f.info.status == "FINISHED" and run_f.data.tags["explorer"] == "frontier"
     for key in ("exploration_time_s_mean", "coverage_mean", "ra_mean", "time_with_compute_s_mean", "episodes"):
         assert key in run_f.data.metrics
@@ -52,7 +48,7 @@ def test_explore_task_logs_rows_curves_pngs_and_oracle_beats_frontier(tmp_path, 
     pngs = sorted(p.name for p in (tmp_path / "dl" / "explore" / "maps").iterdir())
     assert len(pngs) == 1 and pngs[0].startswith("000_")
 
-    oracle, _, run_s = run(tmp_path, monkeypatch, "explorer=sensemap", "explorer.predictor.oracle=true")
+    oracle, _, run_s = run(compose, tmp_path, monkeypatch, "explorer=sensemap", "explorer.predictor.oracle=true")
     assert run_s.data.tags["explorer"] == "sensemap"
     assert run_s.data.tags["rho_map"] == "observation" and run_s.data.tags["ra_map"].startswith("reconstruction")
     assert run_s.data.tags["explorer_observed_override"] == "True" and run_s.data.tags["explorer_distance"] == "path"

@@ -162,27 +162,24 @@ def test_npy_grids_with_their_value_meaning(tmp_path):
 
 
 @pytest.mark.slow
-def test_explore_task_on_a_ros_folder_logs_the_new_metrics_and_names_the_bad_row(tmp_path, monkeypatch):
+def test_explore_task_on_a_ros_folder_logs_the_new_metrics_and_names_the_bad_row(tmp_path, monkeypatch, compose):
     import csv
 
-    from hydra import compose, initialize_config_dir
     from mlflow.tracking import MlflowClient
 
     from sensemap_bench.app import run_task
-    from sensemap_bench.config import conf_dir
 
     root = ros_folder(tmp_path)
     starts = tmp_path / "starts.csv"
     starts.write_text("map_id,x_m,y_m\nfine,2.0,2.5\nfine,0.2,0.2\ncoarse,6.5,3.0\n")
     monkeypatch.setenv("SENSEMAP_ROOT", str(tmp_path))
     uri = f"sqlite:///{tmp_path}/mlflow.db"
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        cfg = compose("config", overrides=[
-            "task=explore", "dataset=rosmap", f"dataset.source.root={root}", "task.split=all",
-            f"task.starts_file={starts}", "explorer=sensemap_safe", "explorer.predictor.oracle=true",
-            "task.workers=1", "task.pngs=0", "task.progress=false", "task.episode.max_time_s=900",
-            "world.lidar.range_px=48", "world.lidar.beams=240", f"tracking.uri={uri}",
-            f"tracking.artifact_root={tmp_path}/art"])
+    cfg = compose(
+        "task=explore", "dataset=rosmap", f"dataset.source.root={root}", "task.split=all",
+        f"task.starts_file={starts}", "explorer=sensemap_safe", "explorer.predictor.oracle=true",
+        "task.workers=1", "task.pngs=0", "task.progress=false", "task.episode.max_time_s=900",
+        "world.lidar.range_px=48", "world.lidar.beams=240", f"tracking.uri={uri}",
+        f"tracking.artifact_root={tmp_path}/art")
     summary = run_task(cfg)
     client = MlflowClient(tracking_uri=uri)
     exp = client.get_experiment_by_name(cfg.tracking.experiment)

@@ -10,7 +10,7 @@ from sensemap_bench.explore.sensemap_explorer import SenseMapExplorer
 from sensemap_bench.world.lidar import Lidar
 from sensemap_bench.world.raster import WorldMap, start_region
 from sensemap_bench.world.types import FREE, Pose
-from tests.explore.conftest import make_world
+from tests.helpers.maps import make_world
 
 
 def test_ra_is_the_precision_of_the_claimed_free_cells():
@@ -77,16 +77,12 @@ def big_hall_grid():
 
 
 @pytest.mark.slow
-def test_baseline_on_a_large_map_finishes_by_exploring_not_by_the_cap():
+def test_baseline_on_a_large_map_finishes_by_exploring_not_by_the_cap(compose):
     """The frontier baseline needs more than the old 1800 s cap here (about 3,800 s with a 4 m LiDAR);
     with the configured cap it ends because nothing is left to explore."""
-    from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    from sensemap_bench.config import conf_dir
-
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        cfg = compose("config", overrides=["task=explore"])
+    cfg = compose("task=explore")
     settings = EpisodeSettings(**OmegaConf.to_container(cfg.task.episode, resolve=True))
     assert settings.max_time_s >= 2 * 2335.56  # paper Table 6, frontier mean (source line 432)
     g = big_hall_grid()

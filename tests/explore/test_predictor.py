@@ -88,26 +88,23 @@ def test_checkpoint_of_another_model_is_named(tmp_path, target, needle):
 
 
 @pytest.fixture(scope="module")
-def fitted(tmp_path_factory):
+def fitted(tmp_path_factory, compose):
     """(config, best.ckpt, module) of a real one-epoch ``trainer.fit`` of a small SenseMapNet on 32-px crops."""
     import os
 
-    from hydra import compose, initialize_config_dir
-
-    from sensemap_bench.config import conf_dir
     from sensemap_bench.tasks.train import build_datamodule, build_module, build_trainer, check_split_sizes
     from sensemap_bench.tracking.run import SecondaryRankRun
-    from tests.train.train_helpers import SMALL_MODELS, make_tiny_dataset
+    from tests.helpers.data import make_tiny_dataset
+    from tests.helpers.models import SMALL_MODELS
 
     root = tmp_path_factory.mktemp("fit")
     data = make_tiny_dataset(root / "ds", n_train=8, n_test=2, size=32)
     old = os.environ.get("SENSEMAP_ROOT")
     os.environ["SENSEMAP_ROOT"] = str(root)
     try:
-        with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-            cfg = compose("config", ["model=sensemapnet", "loss=mse", *SMALL_MODELS["sensemapnet"],
-                                     f"++dataset.root={data}", "pretrained=false", "trainer.max_epochs=1",
-                                     "trainer.batch_size=4", "trainer.grid_samples=0", "explorer=sensemap"])
+        cfg = compose("model=sensemapnet", "loss=mse", *SMALL_MODELS["sensemapnet"], f"++dataset.root={data}",
+                      "pretrained=false", "trainer.max_epochs=1", "trainer.batch_size=4", "trainer.grid_samples=0",
+                      "explorer=sensemap")
     finally:
         os.environ.pop("SENSEMAP_ROOT") if old is None else os.environ.__setitem__("SENSEMAP_ROOT", old)
     datamodule = build_datamodule(cfg)

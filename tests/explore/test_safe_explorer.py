@@ -11,7 +11,7 @@ from sensemap_bench.explore.safe_explorer import SafeSenseMapExplorer
 from sensemap_bench.explore.sensemap_explorer import GroundTruthPredictor, SenseMapExplorer
 from sensemap_bench.world.lidar import Lidar
 from sensemap_bench.world.types import Pose
-from tests.explore.conftest import make_world
+from tests.helpers.maps import make_world
 
 
 def two_rooms() -> np.ndarray:

@@ -1,12 +1,12 @@
 """What every fault test asserts: the exit code, exactly one error line naming the key or file, and
-the status of the job's MLflow run (imported by name: pytest puts this folder on sys.path)."""
+the status of the job's MLflow run (imported as ``tests.faults.faults_helpers``)."""
 
 from __future__ import annotations
 
 import subprocess
 import time
 
-from sensemap_bench.tracking.testing import TEST_SEARCHPATH, search
+from tests.helpers.app import TEST_SEARCHPATH, search
 
 
 def one_line(out: str, *needles: str) -> str:
@@ -63,7 +63,7 @@ APP_TIMEOUT = 600
 
 def unet_train_args(conf, root, dataset, epochs: int) -> list[str]:
     """A small UNet fit through the app (no FID/LPIPS, no grids): what the interrupt and lock tests run."""
-    from train_helpers import base_overrides
+    from tests.helpers.models import base_overrides
 
     return ["-cp", str(conf), "model=unet", *base_overrides(root, dataset, epochs), "trainer.batch_size=2",
             "trainer.test.fid=false", "trainer.test.lpips=false", "trainer.grid_every=100"]

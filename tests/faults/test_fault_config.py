@@ -6,12 +6,10 @@ The fast tests check the rules on composed configs; the slow ones run the app as
 from __future__ import annotations
 
 import pytest
-from faults_helpers import APP_TIMEOUT, failed_with, statuses
-from hydra import compose, initialize_config_dir
 
-from sensemap_bench.config import conf_dir
 from sensemap_bench.config_checks import ConfigError, check_config, faults
-from sensemap_bench.tracking.testing import run_app
+from tests.faults.faults_helpers import APP_TIMEOUT, failed_with, statuses
+from tests.helpers.app import run_app
 
 #: (overrides, the line's start: key=value, what it must say it expected)
 CASES = [
@@ -28,20 +26,15 @@ CASES = [
 IDS = [c[1].split("=")[0] for c in CASES]
 
 
-def composed(overrides):
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        return compose("config", overrides=overrides)
-
-
 @pytest.mark.parametrize(("overrides", "head", "expected"), CASES, ids=IDS)
-def test_rule(overrides, head, expected):
+def test_rule(compose, overrides, head, expected):
     with pytest.raises(ConfigError) as err:
-        check_config(composed(overrides))
+        check_config(compose(*overrides))
     assert str(err.value).startswith(f"{head}: {expected}")
     assert "\n" not in str(err.value)
 
 
-def test_defaults_and_presets_pass():
+def test_defaults_and_presets_pass(compose):
     for extra in (
         [],
         ["experiment=demo"],
@@ -51,17 +44,17 @@ def test_defaults_and_presets_pass():
         ["task=stats"],
         ["task=report"],
     ):
-        assert faults(composed(extra)) == [], extra
+        assert faults(compose(*extra)) == [], extra
 
 
-def test_a_derived_key_is_named_after_the_typed_one():
+def test_a_derived_key_is_named_after_the_typed_one(compose):
     """world.crop_half_px follows world.lidar.range_px: the message leads with the value typed."""
-    msg = str(pytest.raises(ConfigError, check_config, composed(["world.lidar.range_px=-5"])).value)
+    msg = str(pytest.raises(ConfigError, check_config, compose("world.lidar.range_px=-5")).value)
     assert msg.startswith("world.lidar.range_px=-5") and "world.crop_half_px=-5" in msg
 
 
-def test_rules_of_other_tasks_do_not_apply():
-    assert faults(composed(["task=report", "trainer.batch_size=0"])) == []
+def test_rules_of_other_tasks_do_not_apply(compose):
+    assert faults(compose("task=report", "trainer.batch_size=0")) == []
 
 
 @pytest.mark.slow

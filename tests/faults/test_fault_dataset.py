@@ -3,19 +3,13 @@ naming the counts; a manifest that no longer matches the files fails every load,
 
 from __future__ import annotations
 
-import sys
-
 import pytest
-from faults_helpers import APP_TIMEOUT, failed_with, statuses
-from hydra import compose, initialize_config_dir
 
-from sensemap_bench.config import conf_dir
 from sensemap_bench.data import builder, layout
 from sensemap_bench.data.datamodule import SenseMapDataModule
-from sensemap_bench.tracking.testing import REPO, run_app
-
-sys.path.insert(0, str(REPO / "tests" / "train"))  # the training tests' tiny dataset
-from train_helpers import make_tiny_dataset
+from tests.faults.faults_helpers import APP_TIMEOUT, failed_with, statuses
+from tests.helpers.app import run_app
+from tests.helpers.data import make_tiny_dataset
 
 TINY = [
     "dataset.crop_size=32", "dataset.sample_every_k=3", "dataset.samples_per_episode=3",
@@ -43,9 +37,8 @@ def test_split_fault_names_the_counts():
 
 
 @pytest.mark.slow
-def test_build_refuses_a_split_that_cannot_serve(tmp_path):
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        cfg = compose("config", overrides=[*TINY, "dataset.samples=4", f"paths.datasets={tmp_path}"])
+def test_build_refuses_a_split_that_cannot_serve(tmp_path, compose):
+    cfg = compose(*TINY, "dataset.samples=4", f"paths.datasets={tmp_path}")
     with pytest.raises(
         ValueError,
         match=r"cannot serve training and testing: train 4 samples \(1 maps\), "

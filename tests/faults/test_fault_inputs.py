@@ -10,16 +10,14 @@ import cv2
 import numpy as np
 import pytest
 import torch
-from faults_helpers import APP_TIMEOUT, failed_with, statuses
-from hydra import compose, initialize_config_dir
 from mlflow.tracking import MlflowClient
 
-from sensemap_bench.config import conf_dir
 from sensemap_bench.data.simulate import MapJob, SimSettings, simulate_map
 from sensemap_bench.explore.predictor import load_predictor
 from sensemap_bench.tasks.explore import check_predictor_run
-from sensemap_bench.tracking.testing import run_app
 from sensemap_bench.world.rosmap import load_rosmap
+from tests.faults.faults_helpers import APP_TIMEOUT, failed_with, statuses
+from tests.helpers.app import run_app
 
 EXPLORE = [
     "task=explore",
@@ -74,13 +72,12 @@ def test_predictor_run_that_is_not_a_training_run(store):
         check_predictor_run(run_id, store.uri)
 
 
-def test_one_pixel_ros_map_warning_names_the_file(tmp_path, caplog):
+def test_one_pixel_ros_map_warning_names_the_file(tmp_path, caplog, compose):
     folder = tmp_path / "rosmaps" / "lab_b"
     folder.mkdir(parents=True)
     cv2.imwrite(str(folder / "map.pgm"), np.full((1, 1), 254, np.uint8))
     (folder / "map.yaml").write_text("image: map.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        cfg = compose("config", overrides=["dataset=rosmap", "dataset.crop_size=32"])
+    cfg = compose("dataset=rosmap", "dataset.crop_size=32")
     job = MapJob(0, "rosmap", "map", load_rosmap(folder / "map.yaml"))
     with caplog.at_level(logging.WARNING):
         samples, meta = simulate_map(job, SimSettings.from_cfg(cfg))

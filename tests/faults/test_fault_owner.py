@@ -9,14 +9,21 @@ import subprocess
 import sys
 
 import pytest
-from faults_helpers import APP_TIMEOUT, METRICS, WAIT, failed_with, runs_of, statuses, unet_train_args
 from mlflow.tracking import MlflowClient
 
 from sensemap_bench.tracking import owner as owners
-from sensemap_bench.tracking.testing import REPO, app_command, run_app, start_app, wait_for_file
-
-sys.path.insert(0, str(REPO / "tests" / "train"))  # the training tests' tiny dataset and small models
-from train_helpers import make_tiny_dataset, small_conf
+from tests.faults.faults_helpers import (
+    APP_TIMEOUT,
+    METRICS,
+    WAIT,
+    failed_with,
+    runs_of,
+    statuses,
+    unet_train_args,
+)
+from tests.helpers.app import REPO, app_command, run_app, start_app, wait_for_file
+from tests.helpers.data import make_tiny_dataset
+from tests.helpers.models import small_conf
 
 
 def test_owner_of_this_process_is_alive():

@@ -7,18 +7,14 @@ import importlib
 import inspect
 import pickle
 import pkgutil
-import sys
 
 import pytest
 
 import baselines
 import sensemap_bench
 from sensemap_bench.data import layout, stats
-from sensemap_bench.tracking.testing import REPO
 from sensemap_bench.workers import WorkerError, portable
-
-sys.path.insert(0, str(REPO / "tests" / "train"))  # the training tests' tiny dataset
-from train_helpers import make_tiny_dataset
+from tests.helpers.data import make_tiny_dataset
 
 
 def our_exception_types() -> list[type[BaseException]]:

@@ -5,16 +5,14 @@ real app processes (their whole process group, as a terminal's Ctrl-C or a sched
 from __future__ import annotations
 
 import signal
-import sys
 
 import pytest
 import torch
-from faults_helpers import WAIT, one_line, runs_of, unet_train_args, wait_until
 
-from sensemap_bench.tracking.testing import REPO, start_app, wait_for_file
-
-sys.path.insert(0, str(REPO / "tests" / "train"))  # the training tests' tiny dataset and small models
-from train_helpers import make_tiny_dataset, small_conf
+from tests.faults.faults_helpers import WAIT, one_line, runs_of, unet_train_args, wait_until
+from tests.helpers.app import start_app, wait_for_file
+from tests.helpers.data import make_tiny_dataset
+from tests.helpers.models import small_conf
 
 CASES = [(signal.SIGINT, 130), (signal.SIGTERM, 143)]
 

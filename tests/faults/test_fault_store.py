@@ -12,10 +12,10 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from faults_helpers import APP_TIMEOUT, METRICS, failed_with, statuses
 
 from sensemap_bench.tracking.store import TrackingUnavailable, check_sqlite_path
-from sensemap_bench.tracking.testing import run_app, sqlite_uri
+from tests.faults.faults_helpers import APP_TIMEOUT, METRICS, failed_with, statuses
+from tests.helpers.app import run_app, sqlite_uri
 
 
 def make_read_only(path: Path) -> None:

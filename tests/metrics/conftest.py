@@ -9,28 +9,7 @@ import pytest
 import torch
 
 from sensemap_bench.metrics import backbones
-
-SIZE = 64
-
-
-def floorplan(rng: np.random.Generator, size: int = SIZE) -> np.ndarray:
-    """A float32 0/1 map with outer walls and a few random interior walls with door gaps."""
-    g = np.zeros((size, size), np.float32)
-    g[:2], g[-2:], g[:, :2], g[:, -2:] = 1, 1, 1, 1
-    for _ in range(3):
-        if rng.random() < 0.5:
-            r = rng.integers(8, size - 8)
-            g[r : r + 2, :] = 1
-            d = rng.integers(4, size - 12)
-            g[r : r + 2, d : d + 8] = 0
-        else:
-            c = rng.integers(8, size - 8)
-            g[:, c : c + 2] = 1
-            d = rng.integers(4, size - 12)
-            g[d : d + 8, c : c + 2] = 0
-    k = rng.integers(8, size - 16)
-    g[k : k + 6, k : k + 6] = 1  # a piece of furniture
-    return g
+from tests.helpers.maps import floorplan
 
 
 @pytest.fixture(scope="session")

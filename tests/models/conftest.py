@@ -2,9 +2,9 @@ from __future__ import annotations
 
 import pytest
 import torch
-from models_helpers import MODEL_NAMES, model_cfg
 
 from sensemap_bench.models import build_model
+from tests.helpers.models import MODEL_NAMES, model_cfg
 
 
 @pytest.fixture(scope="session")

@@ -28,7 +28,7 @@ from sensemap_bench.models.deploy import (
     choose_threads,
     deploy,
 )
-from tests.train.train_helpers import make_tiny_dataset, room_sample
+from tests.helpers.data import make_tiny_dataset, room_sample
 
 SIZE = 32
 CFG = {"name": "sensemapnet", "_target_": "sensemap_bench.models.sensemapnet.SenseMapNet", "base": 4,
@@ -203,13 +203,8 @@ def test_precision_and_threads_follow_capability(monkeypatch):
 
 @pytest.mark.parametrize("overrides, backend", [([], "torch"), (["predictor=onnxruntime"], "onnxruntime"),
                                                 (["predictor.backend=onnxruntime"], "onnxruntime")])
-def test_config_chooses_the_backend(overrides, backend):
-    from hydra import compose, initialize_config_dir
-
-    from sensemap_bench.config import conf_dir
-
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        cfg = compose("config", overrides=["task=explore", "explorer=sensemap", *overrides])
+def test_config_chooses_the_backend(compose, overrides, backend):
+    cfg = compose("task=explore", "explorer=sensemap", *overrides)
     settings = DeploySettings.from_cfg(cfg.predictor, workers=int(cfg.task.workers))
     assert (settings.backend, settings.precision, settings.workers) == (backend, "auto", 2)
 

@@ -3,11 +3,11 @@ from __future__ import annotations
 import onnx
 import pytest
 import torch
-from models_helpers import MODEL_NAMES, model_cfg, one_hot_batch, randomise_bn
 from omegaconf import OmegaConf
 
 from sensemap_bench.models import build_model
 from sensemap_bench.models.export import export_onnx, onnx_parity
+from tests.helpers.models import MODEL_NAMES, model_cfg, one_hot_batch, randomise_bn
 
 #: bf16 autocast vs fp32 (see benchmarks/models.py): relative RMS logit error and correlation.
 BF16_REL_RMS = 0.10

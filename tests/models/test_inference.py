@@ -2,9 +2,9 @@ from __future__ import annotations
 
 import pytest
 import torch
-from models_helpers import MODEL_NAMES, one_hot_batch, randomise_bn
 
 from sensemap_bench.models.inference import ConvReLU, fold_batchnorm, prepare_for_inference
+from tests.helpers.models import MODEL_NAMES, one_hot_batch, randomise_bn
 
 
 def _bn_count(model: torch.nn.Module) -> int:
@@ -16,13 +16,19 @@ def test_folding_batchnorm_keeps_the_outputs(models, name):
     model = models[name].eval()
     randomise_bn(model, seed=5)
     x = one_hot_batch(1, 64, 64, seed=6)
-    folded = fold_batchnorm(model)
-    assert _bn_count(folded) < _bn_count(model)  # something was folded ...
-    assert _bn_count(model) == sum(isinstance(m, torch.nn.BatchNorm2d) for m in models[name].modules())
+    n_bn = _bn_count(model)
+    weights = {k: v.clone() for k, v in model.state_dict().items()}
     with torch.no_grad():
-        torch.testing.assert_close(folded(x), model(x), rtol=1e-4, atol=1e-4)  # ... exactly
+        ref = model(x)
+    folded = fold_batchnorm(model)
+    assert _bn_count(folded) < n_bn  # something was folded ...
+    # ... into a copy: the original keeps its batch norms and every weight
+    assert _bn_count(model) == n_bn
+    assert all(torch.equal(weights[k], v) for k, v in model.state_dict().items())
+    with torch.no_grad():
+        torch.testing.assert_close(folded(x), ref, rtol=1e-4, atol=1e-4)  # ... exactly
         prepared = prepare_for_inference(model)
-        torch.testing.assert_close(prepared(x.contiguous(memory_format=torch.channels_last)), model(x),
+        torch.testing.assert_close(prepared(x.contiguous(memory_format=torch.channels_last)), ref,
                                    rtol=1e-4, atol=1e-4)
     assert not folded.training
 

@@ -2,9 +2,9 @@ from __future__ import annotations
 
 import pytest
 import torch
-from models_helpers import one_hot_batch
 
 from baselines.lama_fourier import FFCResBlock, FourierUnit, LamaFourier, PatchDiscriminator
+from tests.helpers.models import one_hot_batch
 
 
 def test_ffc_resnet_075_structure(models):

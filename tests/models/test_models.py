@@ -2,11 +2,11 @@ from __future__ import annotations
 
 import pytest
 import torch
-from models_helpers import MODEL_NAMES, PAPER_PARAMS_M, model_cfg, one_hot_batch
 from omegaconf import OmegaConf
 
 from sensemap_bench.models import build_model
 from sensemap_bench.models.base import MapPredictor
+from tests.helpers.models import MODEL_NAMES, PAPER_PARAMS_M, model_cfg, one_hot_batch
 
 
 @pytest.mark.parametrize("name", MODEL_NAMES)

@@ -2,9 +2,9 @@ from __future__ import annotations
 
 import pytest
 import torch
-from models_helpers import model_cfg, one_hot_batch
 
 from sensemap_bench.models.sensemapnet import SenseMapNet, param_count
+from tests.helpers.models import model_cfg, one_hot_batch
 
 
 def _level_modules(model: SenseMapNet) -> dict[int, torch.nn.Module]:

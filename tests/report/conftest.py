@@ -5,7 +5,8 @@ from __future__ import annotations
 import time
 
 import pytest
-from report_store import Store, build_store
+
+from tests.helpers.report_store import Store, build_store
 
 
 @pytest.fixture(scope="session")

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from report_store import EXPERIMENT
 
 from sensemap_bench.report import render, schema
 from sensemap_bench.report.build import ReportSettings, build_report, natural_key
+from tests.helpers.report_store import EXPERIMENT
 
 REPO_PAPER = Path(__file__).resolve().parents[2] / "reports" / "paper_values.yaml"
 UI = "http://ui.test:5000"
@@ -146,7 +146,8 @@ def test_warnings_list_skipped_runs(built, store):
 
 def test_broken_curve_is_skipped_with_a_warning(store, tmp_path):
     from mlflow.tracking import MlflowClient
-    from report_store import make_run
+
+    from tests.helpers.report_store import make_run
 
     client = MlflowClient(tracking_uri=store.uri)
     bad = tmp_path / "explore"

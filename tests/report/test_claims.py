@@ -8,10 +8,10 @@ import math
 from pathlib import Path
 
 import pytest
-from report_store import EXPERIMENT, TRAIN
 
 from sensemap_bench.report import claims, query, schema
 from sensemap_bench.report.build import ReportSettings, build_report
+from tests.helpers.report_store import EXPERIMENT, TRAIN
 
 REPO_PAPER = Path(__file__).resolve().parents[2] / "reports" / "paper_values.yaml"
 
@@ -94,8 +94,8 @@ def test_intervals_counts_and_too_few_samples(store, tmp_path):
 
 def test_latency_rule_from_measurements_in_one_run(store):
     frame = query.load_runs(store.uri, EXPERIMENT, "demo")
-    from sensemap_bench.report.tables import build_table
     from sensemap_bench.report.paper import load
+    from sensemap_bench.report.tables import build_table
 
     tables = {s.id: build_table(s, frame, load(REPO_PAPER), "demo") for s in schema.TABLES}
     fast = claims.Latency({"lama_fourier": 9.0, "unet": 7.0, "sensemapnet_large": 5.0, "sensemapnet": 2.0}, 64, 5)

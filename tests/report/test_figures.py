@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from report_store import CURVE_TIMES, EXPLORE, curves, write_curves_csv
 
 from sensemap_bench.report import figures, schema
+from tests.helpers.report_store import CURVE_TIMES, EXPLORE, curves, write_curves_csv
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -6,10 +6,18 @@ import math
 from pathlib import Path
 
 import pytest
-from report_store import EVALUATE, EXPERIMENT, EXPLORE, TRAIN, explore_extra, stats_value, train_metrics
 
 from sensemap_bench.report import paper, query, schema
 from sensemap_bench.report.tables import build_table, run_url
+from tests.helpers.report_store import (
+    EVALUATE,
+    EXPERIMENT,
+    EXPLORE,
+    TRAIN,
+    explore_extra,
+    stats_value,
+    train_metrics,
+)
 
 UI = "http://mlflow.example:5000"
 PAPER_YAML = """

@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import pytest
-from hydra import compose, initialize_config_dir
 from mlflow.tracking import MlflowClient
-from report_store import EXPERIMENT
 
 from sensemap_bench.app import run_task
-from sensemap_bench.config import conf_dir
-from sensemap_bench.tracking.testing import app_env, run_app
+from tests.helpers.app import app_env, run_app
+from tests.helpers.report_store import EXPERIMENT
 
 
 def report_runs(uri: str):
@@ -26,11 +24,9 @@ def artifact_files(client, run_id, path=None):
     return out
 
 
-def test_report_task_reports_every_study(store, tmp_path, monkeypatch):
+def test_report_task_reports_every_study(store, tmp_path, monkeypatch, compose):
     monkeypatch.setenv("SENSEMAP_ROOT", str(tmp_path))
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        cfg = compose("config", overrides=["task=report", f"tracking.uri={store.uri}", "task.qualitative=false",
-                                           "task.claims_latency_px=32"])
+    cfg = compose("task=report", f"tracking.uri={store.uri}", "task.qualitative=false", "task.claims_latency_px=32")
     written = run_task(cfg)
     assert set(written) >= {"demo", "paper"}
     assert written["demo"] == tmp_path / "reports" / "demo"

@@ -5,14 +5,11 @@
 
 from __future__ import annotations
 
-import sys
-
 import pytest
 
-from sensemap_bench.tracking.testing import REPO, run_app, search
-
-sys.path.insert(0, str(REPO / "tests" / "train"))  # the training tests' tiny dataset and small models
-from train_helpers import make_tiny_dataset, small_conf
+from tests.helpers.app import run_app, search
+from tests.helpers.data import make_tiny_dataset
+from tests.helpers.models import small_conf
 
 
 def one_error_line(out, *needles: str) -> str:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from sensemap_bench.tracking.testing import search
+from tests.helpers.app import search
 
 SCRIPT = Path(__file__).resolve().parent / "ddp" / "ddp_fit.py"
 

@@ -7,7 +7,6 @@ tests/train/test_train_task.py and tests/tracking/test_tracking_app.py.)
 from __future__ import annotations
 
 import signal
-import sys
 import time
 from pathlib import Path
 
@@ -16,10 +15,9 @@ import torch
 from mlflow.tracking import MlflowClient
 
 from sensemap_bench.data import layout
-from sensemap_bench.tracking.testing import REPO, run_app, search, start_app
-
-sys.path.insert(0, str(REPO / "tests" / "train"))  # the training tests' tiny dataset and small models
-from train_helpers import base_overrides, make_tiny_dataset, small_conf
+from tests.helpers.app import run_app, search, start_app
+from tests.helpers.data import make_tiny_dataset
+from tests.helpers.models import base_overrides, small_conf
 
 BUILD = [
     "task=build_dataset", "task.progress=false", "dataset.samples=240", "dataset.crop_size=32",

@@ -6,13 +6,12 @@ import dataclasses
 
 import pytest
 import yaml
-from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from mlflow.tracking import MlflowClient
 from omegaconf import OmegaConf
 
 from sensemap_bench.config import conf_dir
-from sensemap_bench.tracking.testing import TEST_SEARCHPATH, count_rows, run_app, search
+from tests.helpers.app import TEST_SEARCHPATH, count_rows, run_app, search
 
 LAUNCHERS = conf_dir() / "hydra" / "launcher"
 
@@ -39,29 +38,29 @@ def test_launcher_config_extends_and_spells_out_the_plugin_schema(name):
     assert not (LAUNCHERS / f"{OURS[name]}.yaml").exists()
 
 
-def composed_launcher(overrides, monkeypatch, env=None):
+def composed_launcher(compose, overrides, monkeypatch, env=None):
     for key, value in (env or {}).items():
         monkeypatch.setenv(key, value)
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        cfg = compose("config", overrides=[*overrides, "hydra.job.name=sb"], return_hydra_config=True)
+    cfg = compose(*overrides, "hydra.job.name=sb", hydra=True)
     HydraConfig.instance().set_config(cfg)
     return OmegaConf.to_container(cfg.hydra.launcher, resolve=True)
 
 
-def test_joblib_config_instantiates_the_plugin(monkeypatch):
+def test_joblib_config_instantiates_the_plugin(compose, monkeypatch):
     from hydra.utils import instantiate
 
-    params = composed_launcher(["hydra/launcher=local_parallel", "hydra.launcher.n_jobs=3"], monkeypatch)
+    params = composed_launcher(compose, ["hydra/launcher=local_parallel", "hydra.launcher.n_jobs=3"], monkeypatch)
     launcher = instantiate(params)  # (Hydra's plugin loader imports the class under its own module object)
     assert type(launcher).__qualname__ == "JoblibLauncher" and launcher.joblib["n_jobs"] == 3
 
 
-def test_slurm_config_renders_the_sbatch_script(monkeypatch, tmp_path):
+def test_slurm_config_renders_the_sbatch_script(compose, monkeypatch, tmp_path):
     """Partition/account (from the environment), GPUs, time and array parallelism reach the sbatch script."""
     import submitit
     from hydra_plugins.hydra_submitit_launcher.config import BaseQueueConf
 
     params = composed_launcher(
+        compose,
         [
             "hydra/launcher=slurm",
             "hydra.launcher.gpus_per_node=4",

@@ -11,7 +11,7 @@ from mlflow.tracking import MlflowClient
 
 from sensemap_bench import sysdeps
 from sensemap_bench.tracking.server import MlflowServer, Postgres, free_port
-from sensemap_bench.tracking.testing import TEST_SEARCHPATH, isolated_store, run_app, search
+from tests.helpers.app import TEST_SEARCHPATH, isolated_store, run_app, search
 
 
 @pytest.fixture(scope="module")

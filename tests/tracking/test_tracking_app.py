@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
-from sensemap_bench.tracking.testing import (
+from tests.helpers.app import (
     TEST_SEARCHPATH,
     run_app,
     search,

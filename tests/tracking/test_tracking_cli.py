@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from sensemap_bench.tracking.server import free_port
-from sensemap_bench.tracking.testing import TEST_SEARCHPATH, count_rows, run_app
+from tests.helpers.app import TEST_SEARCHPATH, count_rows, run_app
 
 
 def test_help_lists_config_groups(store):

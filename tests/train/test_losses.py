@@ -35,14 +35,38 @@ def test_mse_is_eq3_on_probabilities(batch):
     assert MSELoss().weights_tag is None
 
 
-def test_mix_is_weighted_sum_and_at_least_10_mse(mix, batch):
+def eq4_by_hand(prob: torch.Tensor, target: torch.Tensor, seed: int = 0) -> torch.Tensor:
+    """Eq. 4 written out: a seeded random VGG16 of our own, both maps replicated to RGB and
+    ImageNet-normalised, the mean over the four default taps of the feature MSE."""
+    vgg = backbones.vgg16_features(False, seed=seed)
+    taps = [backbones.VGG16_LAYERS[name] for name in ("relu1_2", "relu2_2", "relu3_3", "relu4_3")]
+    mean = torch.tensor([0.485, 0.456, 0.406]).view(1, 3, 1, 1)  # ImageNet statistics
+    std = torch.tensor([0.229, 0.224, 0.225]).view(1, 3, 1, 1)
+
+    def features(maps):
+        x, out = (maps.expand(-1, 3, -1, -1) - mean) / std, []
+        for i in range(max(taps) + 1):
+            x = vgg[i](x)
+            if i in taps:
+                out.append(x.clone())
+        return out
+
+    with torch.no_grad():
+        return torch.stack([((a - b) ** 2).mean() for a, b in zip(features(prob), features(target))]).mean()
+
+
+def test_mix_is_eq5_of_eq3_and_eq4_computed_independently(mix, batch):
     logits, target = batch
+    prob = torch.sigmoid(logits)
+    eq3 = ((prob - target) ** 2).mean()
+    eq4 = eq4_by_hand(prob, target)
+    assert eq4 > 0
     t = mix.terms(logits, target)
-    mse = MSELoss()(logits, target)
-    torch.testing.assert_close(t["mse"], mse)
-    assert t["feat"] > 0
-    torch.testing.assert_close(t["loss"], 10 * t["mse"] + 1 * t["feat"])
-    assert mix(logits, target) >= 10 * mse
+    torch.testing.assert_close(t["mse"], eq3)
+    torch.testing.assert_close(t["feat"], eq4)
+    torch.testing.assert_close(mix(logits, target), 10 * eq3 + eq4)  # the paper's weights
+    torch.testing.assert_close(MixLoss(w_mse=2.0, w_feat=3.0, pretrained=False, seed=0)(logits, target),
+                               2 * eq3 + 3 * eq4)
     assert mix.w_mse == 10 and mix.w_feat == 1 and mix.feat.layers == DEFAULT_VGG16_LAYERS
 
 
@@ -148,12 +172,9 @@ def test_mix_loads_vgg16_from_hub_cache(tmp_path, monkeypatch):
     torch.testing.assert_close(loss.feat.net[21].weight, saved[21].weight)
 
 
-def test_composed_config_gives_the_loss():
+def test_composed_config_gives_the_loss(compose):
     """Through the real Hydra composition (the global ``pretrained`` key forced off, as demo/tests do)."""
-    from hydra import compose, initialize_config_dir
-
-    with initialize_config_dir(config_dir=str(CONF.parent), version_base=None):
-        mix_cfg = compose("config", overrides=["loss=mix", "++pretrained=false"])
-        mse_cfg = compose("config", overrides=["loss=mse"])
+    mix_cfg = compose("loss=mix", "++pretrained=false")
+    mse_cfg = compose("loss=mse")
     assert instantiate(mix_cfg.loss).weights_tag == "random"
     assert isinstance(instantiate(mse_cfg.loss), MSELoss)

@@ -5,13 +5,12 @@ from __future__ import annotations
 import lightning as L
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 from torch.utils.data import DataLoader
-from train_helpers import LAMA_SMALL, SMALL_MODELS, make_tiny_dataset
 
-from sensemap_bench.config import conf_dir
 from sensemap_bench.data.datamodule import SenseMapDataset
 from sensemap_bench.tasks.train import build_module
+from tests.helpers.data import make_tiny_dataset
+from tests.helpers.models import LAMA_SMALL, SMALL_MODELS
 
 #: (model, loss, extra overrides, epochs, metric that must fall, required final/initial ratio)
 #: 10 steps per epoch (4 maps repeated 10 times, batch 4). LaMa keeps its own learning rates.
@@ -48,7 +47,7 @@ class History(L.Callback):
 
 @pytest.mark.parametrize("model,loss,extra,epochs,metric,ratio", CASES, ids=[c[0] for c in CASES])
 def test_tiny_set_overfit(
-    model, loss, extra, epochs, metric, ratio, four_maps, one_thread, monkeypatch, tmp_path
+    model, loss, extra, epochs, metric, ratio, four_maps, one_thread, monkeypatch, tmp_path, compose
 ):
     monkeypatch.setenv("SENSEMAP_ROOT", str(tmp_path))
     overrides = [
@@ -57,8 +56,7 @@ def test_tiny_set_overfit(
         "++pretrained=false",
         "trainer.optimizer.switch_fraction=1.0",
     ]
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        cfg = compose("config", overrides + SMALL_MODELS[model] + extra)
+    cfg = compose(*overrides, *SMALL_MODELS[model], *extra)
     L.seed_everything(0, verbose=False)
     module, tags = build_module(cfg)
     assert tags["protocol"] == ("lama" if model == "lama_fourier" else "supervised")

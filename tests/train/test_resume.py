@@ -5,14 +5,13 @@ from __future__ import annotations
 import lightning as L
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 from torch.utils.data import DataLoader
-from train_helpers import LAMA_SMALL, SMALL_MODELS, make_tiny_dataset
 
-from sensemap_bench.config import conf_dir
 from sensemap_bench.data.datamodule import SenseMapDataset
 from sensemap_bench.tasks.train import build_module
 from sensemap_bench.train import checkpoints as ck
+from tests.helpers.data import make_tiny_dataset
+from tests.helpers.models import LAMA_SMALL, SMALL_MODELS
 
 
 @pytest.fixture
@@ -29,12 +28,10 @@ def loader(tmp_path_factory):
     return DataLoader(SenseMapDataset(root, "train"), batch_size=4)
 
 
-def fit(model: str, epochs: int, directory, loader, monkeypatch, resume=None):
+def fit(compose, model: str, epochs: int, directory, loader, monkeypatch, resume=None):
     monkeypatch.setenv("SENSEMAP_ROOT", str(directory))
     extra = LAMA_SMALL if model == "lama_fourier" else []
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        cfg = compose("config", [f"model={model}", "pretrained=false", f"trainer.max_epochs={epochs}",
-                                 *SMALL_MODELS[model], *extra])  # fmt: skip
+    cfg = compose(f"model={model}", "pretrained=false", f"trainer.max_epochs={epochs}", *SMALL_MODELS[model], *extra)
     L.seed_everything(0, verbose=False)
     module, _ = build_module(cfg)
     module._val_metrics = None
@@ -49,15 +46,15 @@ def fit(model: str, epochs: int, directory, loader, monkeypatch, resume=None):
 
 @pytest.mark.parametrize("model", ["unet", "lama_fourier"])
 def test_fit_resumed_from_last_checkpoint_continues_its_epochs_and_state(
-    model, loader, tmp_path, monkeypatch, one_thread
+    compose, model, loader, tmp_path, monkeypatch, one_thread
 ):
-    fit(model, 2, tmp_path, loader, monkeypatch)
+    fit(compose, model, 2, tmp_path, loader, monkeypatch)
     first = ck.read_checkpoint(tmp_path / ck.LAST)
     assert first["epoch"] == 1
     n_opt = len(first["optimizer_states"])
     assert n_opt == (2 if model == "lama_fourier" else 1)
 
-    trainer, _ = fit(model, 3, tmp_path, loader, monkeypatch, resume=str(tmp_path / ck.LAST))
+    trainer, _ = fit(compose, model, 3, tmp_path, loader, monkeypatch, resume=str(tmp_path / ck.LAST))
     second = ck.read_checkpoint(tmp_path / ck.LAST)
     assert second["epoch"] == 2 and trainer.current_epoch == 3
     # one more epoch of steps, not a restart: global_step counts on (LaMa steps twice per batch)

@@ -5,9 +5,7 @@ from __future__ import annotations
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 
-from sensemap_bench.config import conf_dir
 from sensemap_bench.tasks.train import build_module
 from sensemap_bench.train import speed
 
@@ -21,10 +19,9 @@ BF16_RTOL = 0.03
 STEPS = 6
 
 
-def cfg(*extra):
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        return compose("config", overrides=["experiment=demo", "model=sensemapnet", "pretrained=false", *SMALL,
-                                            *extra])
+@pytest.fixture
+def cfg(compose):
+    return lambda *extra: compose("experiment=demo", "model=sensemapnet", "pretrained=false", *SMALL, *extra)
 
 
 def batches(n=STEPS, b=4, size=64):
@@ -83,14 +80,14 @@ def test_switches_resolve(monkeypatch):
     assert speed.resolve_channels_last(True, "32-true")
 
 
-def test_config_switches_reach_the_optimiser():
+def test_config_switches_reach_the_optimiser(cfg):
     fused = build_module(cfg("loss=mse"))[0].configure_optimizers()["optimizer"]
     plain = build_module(cfg("loss=mse", "trainer.optimizer.fused=false"))[0].configure_optimizers()["optimizer"]
     assert fused.defaults["fused"] is True and not plain.defaults.get("fused")
 
 
 @pytest.mark.parametrize("loss", ["mse", "mix"])
-def test_tuned_and_plain_reach_the_same_losses(loss):
+def test_tuned_and_plain_reach_the_same_losses(cfg, loss):
     """Same seed, same batches: fused Adam on one thread vs foreach Adam on torch's default threads."""
     tuned = train_losses(cfg(f"loss={loss}"), threads=1)
     plain = train_losses(cfg(f"loss={loss}", "trainer.optimizer.fused=false"), threads=None)
@@ -98,7 +95,7 @@ def test_tuned_and_plain_reach_the_same_losses(loss):
     assert tuned == pytest.approx(plain, rel=TUNED_RTOL)
 
 
-def test_bf16_autocast_matches_fp32_within_tolerance():
+def test_bf16_autocast_matches_fp32_within_tolerance(cfg):
     c = cfg("loss=mse", "trainer.optimizer.fused=false")
     fp32 = train_losses(c)
     bf16 = train_losses(c, bf16=True)

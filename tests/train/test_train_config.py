@@ -3,22 +3,15 @@
 from __future__ import annotations
 
 import pytest
-from hydra import compose, initialize_config_dir
 
-from sensemap_bench.config import conf_dir
 from sensemap_bench.metrics.backbones import MissingWeightsError, require_weights
 from sensemap_bench.tasks.train import needed_backbones, protocol_of
 
 
 @pytest.fixture
-def cfg_of(monkeypatch, tmp_path):
+def cfg_of(monkeypatch, tmp_path, compose):
     monkeypatch.setenv("SENSEMAP_ROOT", str(tmp_path))
-
-    def make(*overrides):
-        with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-            return compose("config", list(overrides))
-
-    return make
+    return compose
 
 
 def test_lama_fourier_trains_with_lamas_protocol_by_default(cfg_of):

@@ -18,7 +18,10 @@ import mlflow
 import pytest
 import torch
 from mlflow.tracking import MlflowClient
-from train_helpers import REPO, app_env, base_overrides, make_tiny_dataset, run_app, small_conf
+
+from tests.helpers.app import REPO, app_env, run_app
+from tests.helpers.data import make_tiny_dataset
+from tests.helpers.models import base_overrides, small_conf
 
 pytestmark = pytest.mark.slow
 
@@ -39,6 +42,16 @@ def root(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def conf(root) -> Path:
     return small_conf(root / "conf")
+
+
+def env_of(root: Path) -> dict[str, str]:
+    """The app's environment here: its own torch hub cache, one thread (tiny models: more threads only
+    contend on two shared cores)."""
+    return app_env(root, TORCH_HOME=str(root / "torch_home"), OMP_NUM_THREADS="1")
+
+
+def train(root: Path, args: list[str]) -> subprocess.CompletedProcess:
+    return run_app(args, env_of(root), REPO, timeout=600)
 
 
 def uri_of(root: Path) -> str:
@@ -75,7 +88,7 @@ def test_sweep_of_two_models_and_two_losses_gives_four_finished_children(root, c
         "loss=mse,mix",
         *base_overrides(root, dataset, 2, exp),
     ]
-    check(run_app(root, args))
+    check(train(root, args))
 
     mlflow.set_tracking_uri(uri_of(root))
     try:
@@ -155,7 +168,7 @@ def test_sigkilled_training_resumes_into_the_same_run_and_evaluates(root, conf, 
         "trainer.batch_size=2", "trainer.test.fid=false", "trainer.grid_every=4",
     ]  # fmt: skip
     proc = subprocess.Popen(
-        [sys.executable, "-m", "sensemap_bench", *args], cwd=REPO, env=app_env(root),
+        [sys.executable, "-m", "sensemap_bench", *args], cwd=REPO, env=env_of(root),
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
@@ -184,7 +197,7 @@ def test_sigkilled_training_resumes_into_the_same_run_and_evaluates(root, conf, 
     assert len(runs) == 1 and runs[0].info.status == "RUNNING", "SIGKILL leaves the run open"
     run_id = runs[0].info.run_id
 
-    check(run_app(root, args))
+    check(train(root, args))
     client, runs = runs_of(root, exp)
     assert [r.info.run_id for r in runs] == [run_id], "the rerun continued the same MLflow run"
     run = runs[0]
@@ -198,7 +211,7 @@ def test_sigkilled_training_resumes_into_the_same_run_and_evaluates(root, conf, 
     assert "test/ssim" in run.data.metrics
 
     # task=evaluate on the finished run: a new run linked to it, same metrics definition.
-    proc = run_app(root, ["-cp", str(conf), "task=evaluate", f"run_id={run_id}", f"tracking.uri={uri_of(root)}",
+    proc = train(root, ["-cp", str(conf), "task=evaluate", f"run_id={run_id}", f"tracking.uri={uri_of(root)}",
                           f"tracking.experiment={exp}", "++pretrained=false", "trainer.test.fid=false",
                           "trainer.test.latency_reps=2"])  # fmt: skip
     check(proc)
@@ -218,7 +231,7 @@ def test_a_raising_training_job_ends_failed_with_its_traceback(root, conf, tmp_p
     dataset = make_tiny_dataset(tmp_path / "ds", n_train=8, n_test=2)
     # depth 6 needs inputs divisible by 64: the first training step raises inside fit.
     overrides = base_overrides(root, dataset, 1, "failing")
-    proc = run_app(root, ["-cp", str(conf), "model=unet", "model.depth=6", *overrides])
+    proc = train(root, ["-cp", str(conf), "model=unet", "model.depth=6", *overrides])
     assert proc.returncode != 0
     assert "multiples of 64" in proc.stderr
     client, runs = runs_of(root, "failing")
@@ -236,7 +249,7 @@ def test_pretrained_run_loads_backbones_from_the_hub_cache_and_is_tagged_imagene
     torch.save(state, cache / backbones.WEIGHT_FILES[backbones.ALEXNET])
     dataset = make_tiny_dataset(tmp_path / "ds", n_train=8, n_test=2)
     overrides = [o for o in base_overrides(root, dataset, 1, "imagenet") if o != "++pretrained=false"]
-    proc = run_app(root, ["-cp", str(conf), "model=unet", "loss=mse", "pretrained=true", "trainer.test.fid=false",
+    proc = train(root, ["-cp", str(conf), "model=unet", "loss=mse", "pretrained=true", "trainer.test.fid=false",
                           *overrides])  # fmt: skip
     check(proc)
     _, runs = runs_of(root, "imagenet")

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
-from conftest import random_grid
-from lidar_oracle import visible_cells
 
 from sensemap_bench.world.lidar import Lidar
 from sensemap_bench.world.types import OBSTACLE, UNKNOWN, Pose, new_observation_map
+from tests.helpers.maps import random_grid
+from tests.world.lidar_oracle import visible_cells
 
 
 def _free_pose(g, rng):

@@ -4,7 +4,6 @@ import tarfile
 import cv2
 import numpy as np
 import pytest
-from conftest import HOUSEEXPO, KTH
 
 from sensemap_bench.world.floorplan import FloorPlanError
 from sensemap_bench.world.houseexpo import load_houseexpo
@@ -13,6 +12,7 @@ from sensemap_bench.world.procedural import generate_houseexpo
 from sensemap_bench.world.raster import rasterize
 from sensemap_bench.world.rosmap import load_rosmap
 from sensemap_bench.world.sources import HouseExpoSource, KTHSource, ProceduralSource, RosMapSource
+from tests.helpers.maps import HOUSEEXPO, KTH
 
 SQUARE = {"verts": [[0, 0], [4, 0], [4, 3], [0, 3]], "id": "sq", "room_category": {"Bedroom": [[0, 0, 4, 3]]},
           "room_num": 1, "bbox": {"min": [0, 0], "max": [4, 3]}}

@@ -1,11 +1,9 @@
 """``task=world_stats``: per-source summaries, what it logs, and a missing source skipped."""
 
 import pytest
-from conftest import HOUSEEXPO
-from hydra import compose, initialize_config_dir
 
-from sensemap_bench.config import conf_dir
 from sensemap_bench.tasks import world_stats
+from tests.helpers.maps import HOUSEEXPO
 
 
 class RecordingRun:
@@ -22,12 +20,12 @@ class RecordingRun:
         self.dicts[name] = obj
 
 
-def config(*overrides):
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        return compose("config", overrides=["task=world_stats", *overrides])
+@pytest.fixture
+def config(compose):
+    return lambda *overrides: compose("task=world_stats", *overrides)
 
 
-def test_procedural_summary_is_logged_and_an_absent_source_is_skipped(tmp_path, caplog):
+def test_procedural_summary_is_logged_and_an_absent_source_is_skipped(tmp_path, caplog, config):
     cfg = config("~task.sources.houseexpo", "task.sources.procedural.n_plans=6",
                  f"task.sources.kth.root={tmp_path / 'nowhere'}")
     run = RecordingRun()
@@ -45,13 +43,13 @@ def test_procedural_summary_is_logged_and_an_absent_source_is_skipped(tmp_path, 
     assert len(plans) == 6 and {p["set"] for p in plans} == {"procedural"}
 
 
-def test_same_seed_same_statistics():
+def test_same_seed_same_statistics(config):
     cfg = config("~task.sources.houseexpo", "~task.sources.kth", "task.sources.procedural.n_plans=3")
     assert world_stats.run(cfg, RecordingRun()) == world_stats.run(cfg, RecordingRun())
 
 
 @pytest.mark.realdata
-def test_houseexpo_beside_procedural_on_real_plans():
+def test_houseexpo_beside_procedural_on_real_plans(config):
     cfg = config(f"task.sources.houseexpo.root={HOUSEEXPO}", "task.sources.houseexpo.limit=20",
                  "~task.sources.kth", "task.sources.procedural.n_plans=3")
     summaries = world_stats.run(cfg, RecordingRun())

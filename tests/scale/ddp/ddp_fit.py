@@ -16,12 +16,11 @@ from pathlib import Path
 
 import lightning as L
 import torch
-from hydra import compose, initialize_config_dir
 from torch.utils.data import DataLoader, TensorDataset
 
-from sensemap_bench.config import conf_dir
 from sensemap_bench.tasks.train import build_trainer
 from sensemap_bench.tracking.run import tracked_run
+from tests.helpers.config import compose_config
 
 
 class Tiny(L.LightningModule):
@@ -46,21 +45,17 @@ class Tiny(L.LightningModule):
 
 
 def main(out: Path, uri: str) -> None:
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        cfg = compose(
-            "config",
-            overrides=[
-                "trainer=ddp",
-                "trainer.accelerator=cpu",
-                "trainer.precision=32-true",
-                "trainer.sync_batchnorm=false",
-                "trainer.max_epochs=2",
-                "trainer.deterministic=true",
-                "task.name=ddp_check",
-                f"tracking.uri={uri}",
-                f"tracking.artifact_root={out / 'art'}",
-            ],
-        )
+    cfg = compose_config(
+        "trainer=ddp",
+        "trainer.accelerator=cpu",
+        "trainer.precision=32-true",
+        "trainer.sync_batchnorm=false",
+        "trainer.max_epochs=2",
+        "trainer.deterministic=true",
+        "task.name=ddp_check",
+        f"tracking.uri={uri}",
+        f"tracking.artifact_root={out / 'art'}",
+    )
     g = torch.Generator().manual_seed(0)
     x = torch.rand(32, 3, 8, 8, generator=g)
     y = (x[:, :1] > 0.5).float()

@@ -1,9 +1,5 @@
-"""Helpers for end-to-end tests of the app and its stores: run ``python -m sensemap_bench`` in a
-subprocess against an isolated root and store, and read the store back.
-
-Used by ``tests/tracking``, ``tests/scale`` and ``tests/browser``; kept in the package so any
-area's end-to-end test can run the real app the same way.
-"""
+"""End-to-end tests of the app and its stores: run ``python -m sensemap_bench`` in a subprocess
+against an isolated root and store (the ``store`` fixture), and read the store back."""
 
 from __future__ import annotations
 

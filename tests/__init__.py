@@ -1,0 +1,1 @@
+"""The test suite; ``tests.helpers`` holds what the tests share (fake data, small models, stores)."""
