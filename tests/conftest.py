@@ -76,3 +76,27 @@ def store(tmp_path, store_template):
     from tests.helpers.app import isolated_store
 
     return isolated_store(tmp_path, template=store_template)
+
+
+@pytest.fixture(scope="session")
+def report_store(tmp_path_factory, store_template):
+    """The MLflow store of known runs the report tests build reports from (tests.helpers.report_store),
+    made once for all workers."""
+    from tests.helpers.report_store import shared_store
+
+    return shared_store(tmp_path_factory, store_template)
+
+
+@pytest.fixture(scope="session")
+def made_report(tmp_path_factory, report_store):
+    """What ``make report`` runs with the demo preset (``task=report experiment=demo``), in a subprocess
+    on the known store, once for all workers: the project root it wrote ``reports/`` under, and the
+    run's exit code and output (``AppRun``)."""
+    from tests.helpers.app import AppRun, app_env, run_app
+    from tests.helpers.shared import built_once
+
+    def run(root):
+        AppRun.save(run_app(["task=report", "experiment=demo"], app_env(root, report_store.uri), root,
+                            timeout=300), root)
+
+    return AppRun.load(built_once(tmp_path_factory, "made-report", run))

@@ -5,30 +5,15 @@ from __future__ import annotations
 import pytest
 from selenium.webdriver.common.by import By
 
-from tests.helpers.app import app_env, run_app
-from tests.helpers.report_store import TRAIN, build_store
+from tests.helpers.report_store import TRAIN
 
 
 @pytest.mark.slow
 @pytest.mark.timeout(240)
-def test_report_html_renders_tables_and_figures(tmp_path, chrome, screenshot_dir):
-    store = build_store(tmp_path / "mlstore")
-    reports = tmp_path / "reports"
-    env = app_env(tmp_path, store.uri)
-    out = run_app(
-        [
-            "task=report",
-            "task.study=demo",
-            f"tracking.uri={store.uri}",
-            f"task.reports_dir={reports}",
-            "tracking.experiment=sensemap-bench",
-            "task.claims_latency_px=32",
-        ],
-        env,
-        tmp_path,
-        timeout=180,
-    )
-    assert out.returncode == 0, out.stderr[-3000:]
+def test_report_html_renders_tables_and_figures(made_report, chrome, screenshot_dir):
+    """The report ``make report`` wrote on the known store (the ``made_report`` fixture)."""
+    assert made_report.returncode == 0, made_report.stderr[-3000:]
+    reports = made_report.root / "reports"
     page = reports / "demo" / "report.html"
     chrome.get(page.as_uri())
     assert chrome.title == "SenseMap report: demo"

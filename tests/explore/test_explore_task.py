@@ -57,12 +57,12 @@ def test_explore_task_logs_rows_curves_pngs_and_oracle_beats_frontier(compose, t
     assert oracle["ra_mean"] >= 0.99 and oracle["predictions_mean"] > 0
 
 
-def test_predictor_lookup_takes_the_newest_run_of_this_scale_loss_and_input_size(tmp_path):
+def test_predictor_lookup_takes_the_newest_run_of_this_scale_loss_and_input_size(store, tmp_path):
     from omegaconf import OmegaConf
 
     from sensemap_bench.tasks.explore import resolve_predictor_source
 
-    uri = f"sqlite:///{tmp_path / 'store.db'}"
+    uri = store.uri  # a copy of a migrated sqlite: no schema set-up per test
     client = MlflowClient(uri)
     exp = client.create_experiment("e", artifact_location=str(tmp_path / "art"))
 
@@ -86,12 +86,12 @@ def test_predictor_lookup_takes_the_newest_run_of_this_scale_loss_and_input_size
     assert resolve_predictor_source(cfg, uri, scale="demo", input_px=64).tags["predictor_loss"] == "mse"
 
 
-def test_predictor_lookup_refuses_a_run_of_another_scale_or_size_naming_it(tmp_path):
+def test_predictor_lookup_refuses_a_run_of_another_scale_or_size_naming_it(store, tmp_path):
     from omegaconf import OmegaConf
 
     from sensemap_bench.tasks.explore import resolve_predictor_source
 
-    uri = f"sqlite:///{tmp_path / 'store.db'}"
+    uri = store.uri  # a copy of a migrated sqlite: no schema set-up per test
     client = MlflowClient(uri)
     exp = client.create_experiment("e", artifact_location=str(tmp_path / "art"))
     demo = client.create_run(exp, tags={"task": "train", "model": "sensemapnet", "scale": "demo", "loss": "mix"})

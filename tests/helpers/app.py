@@ -58,6 +58,28 @@ def run_app(
 
 
 @dataclass
+class AppRun:
+    """A finished app run kept on disk beside what it wrote (fixtures shared by several tests)."""
+
+    root: Path
+    returncode: int
+    stdout: str
+    stderr: str
+
+    @staticmethod
+    def save(proc: subprocess.CompletedProcess, root: Path) -> None:
+        import json
+
+        (root / "app-run.json").write_text(json.dumps([proc.returncode, proc.stdout, proc.stderr]))
+
+    @classmethod
+    def load(cls, root: Path) -> AppRun:
+        import json
+
+        return cls(root, *json.loads((root / "app-run.json").read_text()))
+
+
+@dataclass
 class Started:
     """An app subprocess in its own process group (so a signal reaches Hydra and its workers)."""
 

@@ -25,17 +25,26 @@ SMALL_MODELS: dict[str, list[str]] = {
 }
 #: LaMa's discriminator, small.
 LAMA_SMALL = ["trainer.lama.discriminator.ndf=8", "trainer.lama.discriminator.n_layers=2"]
+_NARROW_VIT = ["model.embed_dim=24", "model.num_heads=2", "model.mlp_dim=48"]
+#: Each model with its configured levels, blocks and transformer depth but few channels: the same
+#: graph as the configured model (size multiple, batch norms to fold, ops to export), built and run
+#: in a fraction of the time. SenseMapNetLarge keeps its two deepest conv levels capped.
+NARROW_MODELS: dict[str, list[str]] = {
+    "unet": ["model.base=8"],
+    "sensemapnet": ["model.base=4", *_NARROW_VIT],
+    "sensemapnet_large": ["model.base=8", *_NARROW_VIT, "model.max_width=96"],
+    "lama_fourier": ["model.ngf=8", "model.max_features=64"],
+}
 
 
-def model_cfg(name: str, small: bool = False):
-    """``conf/model/<name>.yaml`` as loaded (``small``: with the ``SMALL_MODELS`` overrides)."""
+def model_cfg(name: str, overrides: list[str] = ()):
+    """``conf/model/<name>.yaml`` as loaded, with ``model.key=value`` overrides (e.g. ``SMALL_MODELS[name]``)."""
+    import yaml
+
     cfg = OmegaConf.load(CONF / f"{name}.yaml")
-    if small:
-        import yaml
-
-        for item in SMALL_MODELS[name]:
-            key, value = item.split("=", 1)
-            OmegaConf.update(cfg, key.removeprefix("model."), yaml.safe_load(value))
+    for item in overrides:
+        key, value = item.split("=", 1)
+        OmegaConf.update(cfg, key.removeprefix("model."), yaml.safe_load(value))
     return cfg
 
 
@@ -49,7 +58,7 @@ def small_conf(dest: Path) -> Path:
 
     shutil.copytree(REPO / "conf", dest)
     for name in SMALL_MODELS:
-        OmegaConf.save(model_cfg(name, small=True), dest / "model" / f"{name}.yaml")
+        OmegaConf.save(model_cfg(name, SMALL_MODELS[name]), dest / "model" / f"{name}.yaml")
     return dest
 
 

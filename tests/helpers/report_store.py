@@ -17,8 +17,10 @@ What it holds (study ``demo`` unless said otherwise):
 
 from __future__ import annotations
 
+import json
 import os
-from dataclasses import dataclass, field
+import shutil
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -147,10 +149,14 @@ def write_png(path: Path, seed: int) -> Path:
     return path
 
 
-def build_store(root: Path) -> Store:
+def build_store(root: Path, template: Path | None = None) -> Store:
+    """The store described above, under ``root``; ``template``: a migrated empty sqlite to start from
+    (MLflow's schema set-up costs seconds)."""
     from mlflow.tracking import MlflowClient
 
     root.mkdir(parents=True, exist_ok=True)
+    if template is not None:
+        shutil.copyfile(template, root / "mlflow.db")
     uri = f"sqlite:///{root / 'mlflow.db'}"
     client = MlflowClient(tracking_uri=uri)
     exp_id = client.create_experiment(EXPERIMENT, artifact_location=(root / "mlartifacts").as_uri())
@@ -220,3 +226,18 @@ def build_store(root: Path) -> Store:
     store.ids["stats"] = rid
     store.ids["stats_failed"] = make_run(client, exp_id, T0 + 81_000, base("stats"), {}, "FAILED")
     return store
+
+
+def shared_store(tmp_path_factory, template: Path | None = None) -> Store:
+    """The store built once for every xdist worker (tests.helpers.shared); each worker gets its own
+    copy of the database (the runs a test logs stay in its worker), the artifacts are shared."""
+    from tests.helpers.shared import built_once
+
+    def build(root: Path) -> None:
+        (root / "store.json").write_text(json.dumps(asdict(build_store(root, template)), default=str))
+
+    folder = built_once(tmp_path_factory, "report-store", build)
+    fields = json.loads((folder / "store.json").read_text())
+    own = tmp_path_factory.mktemp("report-store") / "mlflow.db"
+    shutil.copyfile(folder / "mlflow.db", own)
+    return Store(f"sqlite:///{own}", folder, fields["experiment_id"], fields["ids"])

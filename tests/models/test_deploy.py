@@ -27,8 +27,10 @@ from sensemap_bench.models.deploy import (
     choose_precision,
     choose_threads,
     deploy,
+    exported,
 )
 from tests.helpers.data import make_tiny_dataset, room_sample
+from tests.helpers.shared import built_once
 
 SIZE = 32
 CFG = {"name": "sensemapnet", "_target_": "sensemap_bench.models.sensemapnet.SenseMapNet", "base": 4,
@@ -49,13 +51,9 @@ def room_batch(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return (np.stack([onehot(o) for _, o in pairs]), np.stack([g[None].astype(np.float32) for g, _ in pairs]))
 
 
-@pytest.fixture(scope="session")
-def trained(tmp_path_factory):
-    """(checkpoint path, dataset folder): a tiny SenseMapNet fitted for 80 Adam steps (Eq. 3 MSE),
-    saved in the Lightning checkpoint layout (``state_dict`` of ``model.*``)."""
-    root = tmp_path_factory.mktemp("deploy")
-    mp = pytest.MonkeyPatch()
-    mp.setenv("SENSEMAP_CACHE", str(root / "cache"))
+def train_and_export(root) -> None:
+    """A tiny SenseMapNet fitted for 80 Adam steps (Eq. 3 MSE), saved in the Lightning checkpoint
+    layout (``state_dict`` of ``model.*``), its fp32 ONNX export in the deploy cache, a dataset."""
     torch.manual_seed(0)
     x, y = (torch.from_numpy(a) for a in room_batch(32, seed=1))
     model = build_model(CFG)
@@ -66,9 +64,19 @@ def trained(tmp_path_factory):
         opt.zero_grad()
         loss.backward()
         opt.step()
-    path = root / "best.ckpt"
-    torch.save({"state_dict": {f"model.{k}": v for k, v in model.state_dict().items()}}, path)
-    yield path, make_tiny_dataset(root / "data", n_train=12, n_test=4, size=SIZE)
+    torch.save({"state_dict": {f"model.{k}": v for k, v in model.state_dict().items()}}, root / "best.ckpt")
+    exported(model.eval(), (SIZE, SIZE), root / "cache" / "deploy")
+    make_tiny_dataset(root / "data", n_train=12, n_test=4, size=SIZE)
+
+
+@pytest.fixture(scope="session")
+def trained(tmp_path_factory):
+    """(checkpoint path, dataset folder) of ``train_and_export``, made once for all workers; the deploy
+    cache (``SENSEMAP_CACHE``) holds its export, so the tests here export it no more."""
+    root = built_once(tmp_path_factory, "deploy", train_and_export)
+    mp = pytest.MonkeyPatch()
+    mp.setenv("SENSEMAP_CACHE", str(root / "cache"))
+    yield root / "best.ckpt", root / "data"
     mp.undo()
 
 

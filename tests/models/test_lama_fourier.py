@@ -7,8 +7,8 @@ from baselines.lama_fourier import FFCResBlock, FourierUnit, LamaFourier, PatchD
 from tests.helpers.models import one_hot_batch
 
 
-def test_ffc_resnet_075_structure(models):
-    model: LamaFourier = models["lama_fourier"]
+def test_ffc_resnet_075_structure(configured):
+    model: LamaFourier = configured["lama_fourier"]
     assert len(model.blocks) == 9 and len(model.downs) == 3
     ffc = model.blocks[0].conv1
     assert (ffc.in_g, ffc.out_g) == (384, 384)  # 75 % of 512 channels global

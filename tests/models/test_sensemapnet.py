@@ -14,7 +14,8 @@ def _level_modules(model: SenseMapNet) -> dict[int, torch.nn.Module]:
 
 def test_four_parts_feed_four_decoder_scales():
     torch.manual_seed(0)
-    model = SenseMapNet().eval()  # fresh: untouched init, BN running stats (0, 1)
+    # fresh (untouched init, BN running stats (0, 1)); the configured levels and depth, few channels
+    model = SenseMapNet(base=4, embed_dim=24, num_heads=2, mlp_dim=48).eval()
     assert model.part_layers == (2, 4, 6, 8)
     assert model.part_levels == (2, 3, 4, 5)  # scales 1/4, 1/8, 1/16, 1/32
     x = one_hot_batch(1, 128, 128, seed=3)
@@ -26,7 +27,7 @@ def test_four_parts_feed_four_decoder_scales():
         with torch.no_grad():
             skips = model.encode(x)
             parts = model.transformer_parts(x)
-            assert len(parts) == 4 and all(p.shape == (1, 192, 4, 4) for p in parts)
+            assert len(parts) == 4 and all(p.shape == (1, 24, 4, 4) for p in parts)
             ref_out = model.decode(skips, parts)
             ref = dict(seen)
             torch.testing.assert_close(ref_out, model(x))
@@ -57,21 +58,22 @@ def test_position_embedding_interpolates_to_any_multiple_of_32():
     assert out.shape == (1, 1, 96, 160) and torch.isfinite(out).all()
 
 
-def test_param_count_depends_on_token_grid_only_through_position_embedding(models):
-    model = models["sensemapnet"]
+def test_param_count_depends_on_token_grid_only_through_position_embedding(configured):
+    model = configured["sensemapnet"]
     cfg = model_cfg("sensemapnet")
     assert model.count_parameters_at(640, 640) == model.count_parameters() == param_count(cfg, 640)
-    small = SenseMapNet(img_size=64).count_parameters()
+    with torch.device("meta"):
+        small = SenseMapNet(img_size=64).count_parameters()
     assert model.count_parameters_at(64, 64) == param_count(cfg, 64) == small
     assert model.count_parameters() - small == 192 * (400 - 4)
     with pytest.raises(ValueError, match="multiples of 32"):
         model.count_parameters_at(100, 64)
 
 
-def test_base_sets_conv_widths_and_the_transformer_embedding(models):
+def test_base_sets_conv_widths_and_the_transformer_embedding(configured):
     """Paper Sec. 4.2 (source line 148): base 32 doubles the conv channels *and* the embedding; the
     channel cap (max_width 320) keeps Large's two deepest levels at 320 (Table 5's 39.35 M)."""
-    small, large = models["sensemapnet"], models["sensemapnet_large"]
+    small, large = configured["sensemapnet"], configured["sensemapnet_large"]
     assert small.widths == [16, 32, 64, 128, 256, 256]
     assert large.widths == [32, 64, 128, 256, 320, 320]
     assert (small.embed_dim, large.embed_dim) == (192, 384)

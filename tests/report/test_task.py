@@ -6,7 +6,6 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from sensemap_bench.app import run_task
-from tests.helpers.app import app_env, run_app
 from tests.helpers.report_store import EXPERIMENT
 
 
@@ -43,12 +42,10 @@ def test_report_task_reports_every_study(store, tmp_path, monkeypatch, compose):
 
 
 @pytest.mark.slow
-def test_make_report_command(store, tmp_path):
+def test_make_report_command(made_report):
     """What ``make report`` runs, in a subprocess, on the known store, for one study."""
-    env = app_env(tmp_path, store.uri)
-    out = run_app(["task=report", "experiment=demo"], env, tmp_path, timeout=300)
-    assert out.returncode == 0, out.stderr[-3000:]
-    assert sorted(p.name for p in (tmp_path / "reports").iterdir()) == ["demo"]
-    md = (tmp_path / "reports" / "demo" / "report.md").read_text()
+    assert made_report.returncode == 0, made_report.stderr[-3000:]
+    assert sorted(p.name for p in (made_report.root / "reports").iterdir()) == ["demo"]
+    md = (made_report.root / "reports" / "demo" / "report.md").read_text()
     assert "python -m sensemap_bench task=train experiment=demo model=unet loss=mse" in md
-    assert "missing unet" not in out.stderr
+    assert "missing unet" not in made_report.stderr

@@ -7,6 +7,9 @@ import pytest
 from sensemap_bench.tracking.server import free_port
 from tests.helpers.app import TEST_SEARCHPATH, count_rows, run_app
 
+#: each test starts the app in a subprocess (imports of torch, MLflow, Hydra: seconds each): end to end
+pytestmark = pytest.mark.slow
+
 
 def test_help_lists_config_groups(store):
     out = run_app(["--help"], store.env, store.root)
