@@ -72,7 +72,7 @@ def wait_text(driver, predicate, what: str, timeout: float = 90) -> str:
 def save(driver, path):
     driver.save_screenshot(str(path))
     with Image.open(path) as image:  # a real, non-blank capture
-        assert image.size[0] >= 1200 and len(set(image.convert("L").getdata())) > 20
+        assert image.size[0] >= 1200 and len(image.convert("L").getcolors(256)) > 20
     return path
 
 

@@ -57,8 +57,14 @@ def test_rules_of_other_tasks_do_not_apply(compose):
     assert faults(compose("task=report", "trainer.batch_size=0")) == []
 
 
+#: test_rule checks every rule on composed configs; through the app each failure takes the same path
+#: (one line, exit 1, run FAILED): a training key, the derived LiDAR key, an explore key
+APP_CASES = [0, 4, 5]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize(("overrides", "head", "expected"), CASES[:7], ids=IDS[:7])
+@pytest.mark.parametrize(("overrides", "head", "expected"), [CASES[i] for i in APP_CASES],
+                         ids=[IDS[i] for i in APP_CASES])
 def test_through_the_app(store, overrides, head, expected):
     out = run_app([*overrides, "++pretrained=false"], store.env, store.root, timeout=APP_TIMEOUT)
     line = failed_with(out, head, expected)

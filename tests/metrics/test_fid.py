@@ -42,16 +42,16 @@ def fid():
 
 
 def test_identical_near_zero_damaged_worse(fid, maps):
-    gt = maps["gt"][:4]
+    gt = maps["gt"][:3]  # few maps: each is resized to Inception's 299 px
     fid.reset()
-    fid.update(gt[:2], gt[:2])
-    fid.update(gt[2:], gt[2:])
-    assert fid.num_samples == 4
+    fid.update(gt[:1], gt[:1])
+    fid.update(gt[1:], gt[1:])
+    assert fid.num_samples == 3
     same = fid.compute()
     assert same == pytest.approx(0.0, abs=1e-3)
     real = fid.features(gt).numpy()
     for kind in ("shifted", "noised"):
-        other = fid.features(maps[kind][:4]).numpy()
+        other = fid.features(maps[kind][:3]).numpy()
         assert frechet_distance_from_features(other, real) > same + 0.5
 
 

@@ -64,7 +64,7 @@ def test_corrupt_json_floor_plan(store, tmp_path):
 @pytest.mark.timeout(240)
 def test_corrupt_png_in_the_dataset(store, tmp_path):
     dataset = make_tiny_dataset(tmp_path / "ds", n_train=6, n_test=2)
-    bad = dataset / "test" / "obs" / "test0001.png"
+    bad = dataset / "train" / "obs" / "train0001.png"  # met in the first epoch (training or validation)
     bad.write_bytes(bad.read_bytes()[:40])  # a torn copy
     conf = small_conf(tmp_path / "conf")
     out = run_app(

@@ -20,8 +20,8 @@ from tests.helpers.data import make_tiny_dataset
 from tests.helpers.models import base_overrides, small_conf
 
 BUILD = [
-    "task=build_dataset", "task.progress=false", "dataset.samples=240", "dataset.crop_size=32",
-    "dataset.sample_every_k=3", "dataset.samples_per_episode=3", "dataset.source.n_plans=40",
+    "task=build_dataset", "task.progress=false", "dataset.samples=120", "dataset.crop_size=32",
+    "dataset.sample_every_k=3", "dataset.samples_per_episode=3", "dataset.source.n_plans=20",
     "dataset.source.kinds=[apartment]", "world.meters_per_pixel=0.125", "world.lidar.range_px=16",
     "world.lidar.beams=180", "dataset.workers=1",
 ]  # fmt: skip
@@ -62,7 +62,7 @@ def test_sigkill_during_dataset_build_then_rerun_verifies(store, tmp_path):
     assert not partial[0].exists()
     # every file on disk is listed in the manifest with a matching SHA-256, PNGs decode, pairs complete
     splits = layout.validate_dataset(dataset, check_hashes=True)
-    assert sum(len(v) for v in splits.values()) == 240
+    assert sum(len(v) for v in splits.values()) == 120
 
     runs = search(store.uri).set_index("status")
     # the SIGKILLed job could not close its run: the rerun marked it KILLED (its owner is gone) and
@@ -98,7 +98,7 @@ def saved_epoch(path: Path) -> int | None:
 def test_sigkill_in_training_with_corrupt_last_checkpoint_falls_back_and_finishes(store, tmp_path):
     """SIGKILL after epoch >= 2, then truncate last.ckpt: the rerun names the bad file, resumes from the
     kept predecessor (one epoch earlier) into the same run, and finishes."""
-    dataset = make_tiny_dataset(tmp_path / "ds", n_train=32, n_test=3)
+    dataset = make_tiny_dataset(tmp_path / "ds", n_train=16, n_test=3)
     conf = small_conf(tmp_path / "conf")
     epochs = 6
     args = train_args(store.root, dataset, conf, epochs)

@@ -70,7 +70,8 @@ def test_tiny_set_overfit(
         callbacks=[history],
         limit_val_batches=0,
     )
-    trainer.fit(module, DataLoader(four_maps, batch_size=4))
+    loader = DataLoader(four_maps, batch_size=4)
+    trainer.fit(module, loader, loader)  # validation off (limit_val_batches=0), not missing
     first, last = history.epochs[0][metric], history.epochs[-1][metric]
     assert last < ratio * first, f"{model}: {metric} {first:.4f} -> {last:.4f}"
     if model == "lama_fourier":

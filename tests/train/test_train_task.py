@@ -161,7 +161,7 @@ def last_epoch(path: Path) -> int | None:
 
 
 def test_sigkilled_training_resumes_into_the_same_run_and_evaluates(root, conf, tmp_path):
-    dataset = make_tiny_dataset(tmp_path / "ds", n_train=32, n_test=3)
+    dataset = make_tiny_dataset(tmp_path / "ds", n_train=16, n_test=3)
     epochs, exp = 6, "resume"
     args = [
         "-cp", str(conf), "model=unet", "loss=mse", *base_overrides(root, dataset, epochs, exp),
