@@ -12,7 +12,7 @@ PG_PORT ?= 5433
 SERVER_OPTS ?=
 export MLFLOW_DISABLE_TELEMETRY := true
 
-.PHONY: install deps test test-fast demo report ui server bench clean
+.PHONY: install deps lint test test-fast demo report ui server bench clean
 
 install: $(STAMP)
 
@@ -33,6 +33,10 @@ PYTEST_OPTS ?= -n auto --dist worksteal --durations=15
 ## The whole test suite, slow and real-data tests included (what CI runs: .ci/run).
 test: deps $(STAMP)
 	$(PY) -m pytest -q $(PYTEST_OPTS)
+
+## ruff over the tree: the lint rules plus docstrings on the public API (pyproject's [tool.ruff.lint]).
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
 
 ## Fast unit tests only.
 test-fast: $(STAMP)

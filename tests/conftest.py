@@ -54,16 +54,49 @@ def no_hydra_state_between_tests():
 
 
 @pytest.fixture(scope="session")
+def compose():
+    """``compose(*overrides, hydra=False)``: the project's config as the app composes it, with overrides
+    (``hydra=True`` keeps the ``hydra`` node). The one way tests compose configs."""
+    from tests.helpers.config import compose_config
+
+    return compose_config
+
+
+@pytest.fixture(scope="session")
 def store_template(tmp_path_factory):
     """One migrated MLflow sqlite file per session (per xdist worker), copied into every test's store."""
-    from sensemap_bench.tracking.testing import migrated_sqlite  # imported after the thread settings above
+    from tests.helpers.app import migrated_sqlite  # imported after the thread settings above
 
     return migrated_sqlite(tmp_path_factory.getbasetemp() / "template.db")
 
 
 @pytest.fixture
 def store(tmp_path, store_template):
-    """An isolated project root with its own sqlite store (see sensemap_bench.tracking.testing)."""
-    from sensemap_bench.tracking.testing import isolated_store
+    """An isolated project root with its own sqlite store (see tests.helpers.app)."""
+    from tests.helpers.app import isolated_store
 
     return isolated_store(tmp_path, template=store_template)
+
+
+@pytest.fixture(scope="session")
+def report_store(tmp_path_factory, store_template):
+    """The MLflow store of known runs the report tests build reports from (tests.helpers.report_store),
+    made once for all workers."""
+    from tests.helpers.report_store import shared_store
+
+    return shared_store(tmp_path_factory, store_template)
+
+
+@pytest.fixture(scope="session")
+def made_report(tmp_path_factory, report_store):
+    """What ``make report`` runs with the demo preset (``task=report experiment=demo``), in a subprocess
+    on the known store, once for all workers: the project root it wrote ``reports/`` under, and the
+    run's exit code and output (``AppRun``)."""
+    from tests.helpers.app import AppRun, app_env, run_app
+    from tests.helpers.shared import built_once
+
+    def run(root):
+        AppRun.save(run_app(["task=report", "experiment=demo"], app_env(root, report_store.uri), root,
+                            timeout=300), root)
+
+    return AppRun.load(built_once(tmp_path_factory, "made-report", run))

@@ -20,11 +20,11 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from hydra import compose, initialize_config_dir
 from hydra.utils import get_class, instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from sensemap_bench.config import conf_dir
+from tests.helpers.config import compose_config
 
 CONF = conf_dir()
 #: groups the root config selects (``group=option``); any other group is added (``+group=option``)
@@ -44,8 +44,7 @@ def options(group: str) -> list[str]:
 
 def composed(group: str, option: str, *extra: str) -> DictConfig:
     choice = f"{group}={option}" if group in ROOT_GROUPS or group in HYDRA_GROUPS else f"+{group}={option}"
-    with initialize_config_dir(str(CONF), version_base="1.3"):
-        return compose("config", [choice, "pretrained=false", *extra], return_hydra_config=group in HYDRA_GROUPS)
+    return compose_config(choice, "pretrained=false", *extra, hydra=group in HYDRA_GROUPS)
 
 
 # --------------------------------------------------------------------------- small maps of each format

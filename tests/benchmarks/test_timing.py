@@ -9,16 +9,14 @@ loops) and record the settings and the reference kinds in their JSON.
 from __future__ import annotations
 
 import ast
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
-sys.path.insert(0, str(BENCH))
+from benchmarks.timing import Timing, in_fresh_process, interleaved, ratio, settings
 
-from timing import Timing, in_fresh_process, interleaved, ratio, settings  # noqa: E402
+BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
 
 #: The benchmarks whose comparisons go through ``timing`` (all of them that compare).
 CHECKED = ("models.py", "explore.py", "world.py", "dataset.py", "report.py", "training.py", "onboard.py")
@@ -71,7 +69,7 @@ def test_in_fresh_process_reports_the_jobs_own_peak_memory():
     n, mem = in_fresh_process(allocate_and_touch, 200)
     assert n == 200 * 2**20 // 8
     assert mem["peak_rss_mb"] - mem["start_rss_mb"] >= 180  # the 200 MB it touched, not the parent's
-    small, mem_small = in_fresh_process(allocate_and_touch, 1)
+    _small, mem_small = in_fresh_process(allocate_and_touch, 1)
     assert mem_small["peak_rss_mb"] < mem["peak_rss_mb"] - 150
     ballast = np.ones(400 * 2**20 // 8)  # a big parent must not inflate a small child's figure
     _, mem_ballast = in_fresh_process(allocate_and_touch, 1)
@@ -89,9 +87,9 @@ def _functions(tree: ast.Module):
 def _clock_calls(fn: ast.AST) -> list[int]:
     out = []
     for node in ast.walk(fn):
-        if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr in CLOCKS:
-            if isinstance(node.func.value, ast.Name) and node.func.value.id == "time":
-                out.append(node.lineno)
+        if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr in CLOCKS
+                and isinstance(node.func.value, ast.Name) and node.func.value.id == "time"):
+            out.append(node.lineno)
     return out
 
 
@@ -101,11 +99,11 @@ def test_benchmarks_time_comparisons_only_through_the_shared_helper(module):
     tree = ast.parse(source)
     for fn in _functions(tree):
         lines = _clock_calls(fn)
-        if lines and (module, fn.name) not in WALL_CLOCK_ONLY:
-            # A nested function is checked with its parent: only report the innermost offender.
-            if not any(_clock_calls(inner) for inner in _functions(ast.Module(fn.body, [])) if inner is not fn):
-                pytest.fail(f"benchmarks/{module}:{lines[0]} {fn.name} reads a clock itself; time comparisons "
-                            f"with timing.interleaved (or list a whole-job timer in WALL_CLOCK_ONLY)")
+        # A nested function is checked with its parent: only report the innermost offender.
+        if (lines and (module, fn.name) not in WALL_CLOCK_ONLY
+                and not any(_clock_calls(inner) for inner in _functions(ast.Module(fn.body, [])) if inner is not fn)):
+            pytest.fail(f"benchmarks/{module}:{lines[0]} {fn.name} reads a clock itself; time comparisons "
+                        f"with timing.interleaved (or list a whole-job timer in WALL_CLOCK_ONLY)")
     module_clocks = [n.lineno for n in tree.body
                      if not isinstance(n, (ast.FunctionDef, ast.ClassDef)) and _clock_calls(n)]
     assert not module_clocks, f"benchmarks/{module}: clock read at module level, line {module_clocks}"
@@ -124,5 +122,5 @@ def test_every_ratio_names_its_reference_kind_and_records_its_settings(module):
 
 def test_the_benchmark_files_named_here_exist():
     assert all((BENCH / m).is_file() for m in CHECKED)
-    for (module, fn), _ in WALL_CLOCK_ONLY.items():
+    for (module, fn) in WALL_CLOCK_ONLY:
         assert fn in {f.name for f in _functions(ast.parse((BENCH / module).read_text()))}, (module, fn)

@@ -61,7 +61,7 @@ def test_frame_is_idempotent_and_one_hot():
 
 
 def _first(root, split="train", sub=layout.OBS_DIR):
-    return sorted((root / split / sub).iterdir())[0]
+    return min((root / split / sub).iterdir())
 
 
 def test_truncated_png_is_named(tiny_dataset):

@@ -28,7 +28,7 @@ def test_build_then_stats_through_the_app(tmp_path):
               f"paths.datasets={tmp_path}/datasets"]
     for task in ("build_dataset", "stats"):
         proc = subprocess.run([sys.executable, "-m", "sensemap_bench", f"task={task}", *common], cwd=ROOT,
-                              env=env, capture_output=True, text=True, timeout=600)
+                              env=env, capture_output=True, text=True, timeout=600, check=False)
         assert proc.returncode == 0, proc.stderr[-3000:]
     assert "Table 3: coverage" in proc.stdout
     (dataset,) = [p for p in (tmp_path / "datasets").iterdir() if not p.name.startswith(".")]

@@ -1,3 +1,4 @@
+import itertools
 import math
 
 import numpy as np
@@ -19,7 +20,7 @@ def check_path(passable, path, start, goal):
     mask = passable.copy()
     mask[start] = True
     assert mask[cells[:, 0], cells[:, 1]].all()
-    for (r0, c0), (r1, c1) in zip(cells[:-1], cells[1:]):
+    for (r0, c0), (r1, c1) in itertools.pairwise(cells):
         if r0 != r1 and c0 != c1:  # diagonal: both squeezed cells passable (no corner cutting)
             assert mask[r0, c1] and mask[r1, c0]
     assert path.length == pytest.approx(path_length(cells), abs=1e-9)

@@ -24,8 +24,8 @@ from tests.explore.reference import dijkstra
 
 def full_map_plan(ex, pose, banned):
     """The reference planner: everything over the whole map, distances from a full Dijkstra."""
-    ex._view = Bounds(0, ex.shape[0], 0, ex.shape[1])  # noqa: SLF001 - the reference needs the whole map
-    ex._classes = ex._passable = None  # noqa: SLF001
+    ex._view = Bounds(0, ex.shape[0], 0, ex.shape[1])
+    ex._classes = ex._passable = None
     free, uncertain, _ = ex.classes()
     passable = ex.passable(pose)
     field_ = distance_field(passable, pose.cell)
@@ -33,7 +33,7 @@ def full_map_plan(ex, pose, banned):
     clusters = find_clusters(ex.planning_map(), free, uncertain, dist,
                              min_size=max(1, math.ceil(ex.min_cluster_m / ex.mpp)),
                              connectivity=ex.frontier_connectivity)
-    ex._view = ex._classes = ex._passable = None  # noqa: SLF001 - back to the explorer's own window
+    ex._view = ex._classes = ex._passable = None
     cost = np.where(clusters.reachable, ex.score(clusters), np.inf)
     if not clusters.n or not np.isfinite(cost).any():
         return None

@@ -10,11 +10,10 @@ out of range (tests/faults/test_fault_config.py).
 from __future__ import annotations
 
 import pytest
-from faults_helpers import app_in_process, job_failed, one_line, run_status, statuses
-from hydra import compose, initialize_config_dir
 
-from sensemap_bench.config import conf_dir
 from sensemap_bench.config_checks import ConfigError, check_resolvable, faults
+from tests.faults.faults_helpers import app_in_process, job_failed, one_line, run_status, statuses
+from tests.helpers.config import compose_config
 
 #: (overrides, the line naming the key); the run never opens
 REFUSED = {
@@ -46,8 +45,7 @@ def test_evaluate_without_run_id(store, monkeypatch, capsys):
 
 
 def composed(overrides):
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        return compose("config", overrides=overrides)
+    return compose_config(*overrides)
 
 
 def test_unresolvable_list_item_is_named_as_written():

@@ -10,23 +10,27 @@ is not JSON, a missing dataset folder and a torn PNG (tests/scale/test_scale_bad
 from __future__ import annotations
 
 import shutil
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
-from faults_helpers import APP_TIMEOUT, app_in_process, failed_with, job_failed, run_status, statuses
 
 from sensemap_bench.data import layout
-from sensemap_bench.tracking.testing import REPO, run_app
 from sensemap_bench.world.floorplan import FloorPlanError
 from sensemap_bench.world.houseexpo import parse_houseexpo
 from sensemap_bench.world.rosmap import load_rosmap
-
-sys.path.insert(0, str(REPO / "tests" / "train"))  # the training tests' tiny dataset
-from train_helpers import make_tiny_dataset
+from tests.faults.faults_helpers import (
+    APP_TIMEOUT,
+    app_in_process,
+    failed_with,
+    job_failed,
+    run_status,
+    statuses,
+)
+from tests.helpers.app import run_app
+from tests.helpers.data import make_tiny_dataset
 
 SQUARE = [[0, 0], [4, 0], [4, 3], [0, 3]]
 WORLD_STATS = ["task=world_stats", "~task.sources.kth", "~task.sources.procedural"]

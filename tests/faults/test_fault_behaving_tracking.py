@@ -9,17 +9,13 @@ checkpoint file or predictor run and a non-training run to evaluate (tests/fault
 from __future__ import annotations
 
 import os
-import sys
 
 import pytest
-from faults_helpers import app_in_process, job_failed, one_line, run_status, statuses
 from mlflow.tracking import MlflowClient
 
 from sensemap_bench.metrics import backbones
-from sensemap_bench.tracking.testing import REPO
-
-sys.path.insert(0, str(REPO / "tests" / "train"))  # the training tests' tiny dataset
-from train_helpers import make_tiny_dataset
+from tests.faults.faults_helpers import app_in_process, job_failed, one_line, run_status, statuses
+from tests.helpers.data import make_tiny_dataset
 
 EXPLORE = ["task=explore", "task.maps=1", "task.starts=1", "task.workers=1", "task.progress=false",
            "dataset.source.kinds=[apartment]"]

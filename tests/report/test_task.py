@@ -3,13 +3,10 @@
 from __future__ import annotations
 
 import pytest
-from hydra import compose, initialize_config_dir
 from mlflow.tracking import MlflowClient
-from report_store import EXPERIMENT
 
 from sensemap_bench.app import run_task
-from sensemap_bench.config import conf_dir
-from sensemap_bench.tracking.testing import app_env, run_app
+from tests.helpers.report_store import EXPERIMENT
 
 
 def report_runs(uri: str):
@@ -26,11 +23,9 @@ def artifact_files(client, run_id, path=None):
     return out
 
 
-def test_report_task_reports_every_study(store, tmp_path, monkeypatch):
+def test_report_task_reports_every_study(store, tmp_path, monkeypatch, compose):
     monkeypatch.setenv("SENSEMAP_ROOT", str(tmp_path))
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        cfg = compose("config", overrides=["task=report", f"tracking.uri={store.uri}", "task.qualitative=false",
-                                           "task.claims_latency_px=32"])
+    cfg = compose("task=report", f"tracking.uri={store.uri}", "task.qualitative=false", "task.claims_latency_px=32")
     written = run_task(cfg)
     assert set(written) >= {"demo", "paper"}
     assert written["demo"] == tmp_path / "reports" / "demo"
@@ -47,12 +42,10 @@ def test_report_task_reports_every_study(store, tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
-def test_make_report_command(store, tmp_path):
+def test_make_report_command(made_report):
     """What ``make report`` runs, in a subprocess, on the known store, for one study."""
-    env = app_env(tmp_path, store.uri)
-    out = run_app(["task=report", "experiment=demo"], env, tmp_path, timeout=300)
-    assert out.returncode == 0, out.stderr[-3000:]
-    assert sorted(p.name for p in (tmp_path / "reports").iterdir()) == ["demo"]
-    md = (tmp_path / "reports" / "demo" / "report.md").read_text()
+    assert made_report.returncode == 0, made_report.stderr[-3000:]
+    assert sorted(p.name for p in (made_report.root / "reports").iterdir()) == ["demo"]
+    md = (made_report.root / "reports" / "demo" / "report.md").read_text()
     assert "python -m sensemap_bench task=train experiment=demo model=unet loss=mse" in md
-    assert "missing unet" not in out.stderr
+    assert "missing unet" not in made_report.stderr

@@ -5,6 +5,7 @@ import json
 import tarfile
 import threading
 from pathlib import Path
+from typing import ClassVar
 
 import pytest
 import yaml
@@ -17,7 +18,7 @@ class RangeHandler(http.server.SimpleHTTPRequestHandler):
     """Serves files with Range support and counts the bytes sent (to prove a resume happened)."""
 
     sent = 0
-    ranges: list = []
+    ranges: ClassVar[list] = []
 
     def do_GET(self):
         path = Path(self.server.root) / self.path.lstrip("/")

@@ -4,7 +4,6 @@ import tarfile
 import cv2
 import numpy as np
 import pytest
-from conftest import HOUSEEXPO, KTH
 
 from sensemap_bench.world.floorplan import FloorPlanError
 from sensemap_bench.world.houseexpo import load_houseexpo
@@ -13,6 +12,7 @@ from sensemap_bench.world.procedural import generate_houseexpo
 from sensemap_bench.world.raster import rasterize
 from sensemap_bench.world.rosmap import load_rosmap
 from sensemap_bench.world.sources import HouseExpoSource, KTHSource, ProceduralSource, RosMapSource
+from tests.helpers.maps import HOUSEEXPO, KTH
 
 SQUARE = {"verts": [[0, 0], [4, 0], [4, 3], [0, 3]], "id": "sq", "room_category": {"Bedroom": [[0, 0, 4, 3]]},
           "room_num": 1, "bbox": {"min": [0, 0], "max": [4, 3]}}
@@ -101,11 +101,11 @@ def test_kth_fixture_portal_bridges_thick_wall(tmp_path):
 
 
 @pytest.mark.parametrize("xml, fault", [
-    ("<floor><Scale PixelDistance='1' RealDistance='1'/><space name='a'><contour>"
-     "<linesegment x1='0' y1='0' x2='1' y2='0' type='Portal'/></contour></space></floor>", "no Wall"),
+    (("<floor><Scale PixelDistance='1' RealDistance='1'/><space name='a'><contour>"
+      "<linesegment x1='0' y1='0' x2='1' y2='0' type='Portal'/></contour></space></floor>"), "no Wall"),
     ("<floor><space/></floor>", "Scale"),
-    ("<floor><Scale PixelDistance='1' RealDistance='1'/><space name='a'><contour>"
-     "<linesegment x1='nan' y1='0' x2='1' y2='0' type='Wall'/></contour></space></floor>", "NaN"),
+    (("<floor><Scale PixelDistance='1' RealDistance='1'/><space name='a'><contour>"
+      "<linesegment x1='nan' y1='0' x2='1' y2='0' type='Wall'/></contour></space></floor>"), "NaN"),
     ("<floor", "not well-formed"),
 ])
 def test_kth_malformed(tmp_path, xml, fault):

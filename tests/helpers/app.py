@@ -1,9 +1,5 @@
-"""Helpers for end-to-end tests of the app and its stores: run ``python -m sensemap_bench`` in a
-subprocess against an isolated root and store, and read the store back.
-
-Used by ``tests/tracking``, ``tests/scale`` and ``tests/browser``; kept in the package so any
-area's end-to-end test can run the real app the same way.
-"""
+"""End-to-end tests of the app and its stores: run ``python -m sensemap_bench`` in a subprocess
+against an isolated root and store (the ``store`` fixture), and read the store back."""
 
 from __future__ import annotations
 
@@ -61,6 +57,28 @@ def run_app(
     return subprocess.run(
         app_command(args), env=env, cwd=cwd, capture_output=True, text=True, timeout=timeout, check=False
     )
+
+
+@dataclass
+class AppRun:
+    """A finished app run kept on disk beside what it wrote (fixtures shared by several tests)."""
+
+    root: Path
+    returncode: int
+    stdout: str
+    stderr: str
+
+    @staticmethod
+    def save(proc: subprocess.CompletedProcess, root: Path) -> None:
+        import json
+
+        (root / "app-run.json").write_text(json.dumps([proc.returncode, proc.stdout, proc.stderr]))
+
+    @classmethod
+    def load(cls, root: Path) -> AppRun:
+        import json
+
+        return cls(root, *json.loads((root / "app-run.json").read_text()))
 
 
 @dataclass
