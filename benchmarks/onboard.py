@@ -22,18 +22,15 @@ Per model, at 640² and at the demo input size (64², the ``experiment=demo`` cr
   quick steps on a freshly built demo dataset; ``weights`` says which). At 640 the same weights run on
   the demo test crops (read at 64) upscaled 10× (nearest), so the 640 deltas measure each backend's numeric
   fidelity on real inputs, not a 640-trained model's quality.
-* ``peak_rss_mb[_demo]...``: peak resident memory of this process during one call of the variant
-  (``VmHWM`` after resetting it), which includes everything already loaded.
+* ``peak_rss_mb[_demo]...``: this process's peak RSS over one call (``VmHWM`` reset first; all loaded).
 * ``table6_paper_hours.<backend>``: projected CPU hours of Table 6 at the paper preset (10 maps × 50
   starts, ``--paper-steps`` steps an episode, one prediction a step at 640²) with the backend's fastest
   precision whose SSIM stays within 0.01: episodes × steps × (latency + non-model step time, measured
   here on a 640² map: scan, fusion, planning) / 3600 s; ``table6_paper_cpu_hours`` the same with
   the thread CPU time of a prediction (less inflated by other processes on a shared machine).
-* ``predict_every``: demo-scale exploration (SenseMap explorer, 128-px crop) with the deployed
-  predictor at ``predict_every`` 1, 2, 4, 8 (input 64) and at input 128 (``predict_every`` 1, 4):
-  per setting mean exploration time (simulated, Table 6), time with compute, coverage ρ, RA,
-  predictions, model ms per prediction and wall seconds, over the same maps and starts.
-
+* ``predict_every``: demo-scale SenseMap exploration (128-px crop), deployed predictor at
+  ``predict_every`` 1, 2, 4, 8 (input 64) and input 128 (1, 4): mean simulated time (Table 6), time
+  with compute, ρ, RA, predictions, model ms per prediction, wall s; same maps and starts.
 Records ``hardware.cpu_summary()``, ``timing.settings`` and the load average at start and end.
 """
 

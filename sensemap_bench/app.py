@@ -15,7 +15,7 @@ from omegaconf import DictConfig
 from sensemap_bench.config import conf_dir, register_resolvers
 from sensemap_bench.config_checks import ConfigError, check_config, check_resolvable
 from sensemap_bench.tracking import tracked_run
-from sensemap_bench.tracking.run import JobFailed, compact_errors
+from sensemap_bench.tracking.job_errors import JobFailed, compact_errors
 
 log = logging.getLogger("sensemap_bench")
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
-import re
 import signal
 import sys
 import tempfile
@@ -21,12 +20,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hydra.errors import CompactHydraException, InstantiationException
 from omegaconf import DictConfig, OmegaConf
 
 from sensemap_bench.config import project_root
 from sensemap_bench.tracking import owner as owners
 from sensemap_bench.tracking import provenance
+from sensemap_bench.tracking.job_errors import JobFailed, compact_errors, error_line
 from sensemap_bench.tracking.signals import (
     clear_received,
     install_sigint,
@@ -54,36 +53,6 @@ RESUMED_ENV = "SENSEMAP_RUN_RESUMED"
 SWEEP_ENV = "SENSEMAP_SWEEP_ID"
 TAG_PREFIX = "sensemap."
 NAME_GROUPS = ("model", "loss", "explorer", "dataset")
-
-
-class JobFailed(CompactHydraException):
-    """A job's error as the app prints it: one line (type and message); the traceback is the run's
-    ``error/traceback.txt`` artifact. Raised from the original exception (``__cause__``)."""
-
-
-def compact_errors() -> bool:
-    """True inside a job of the Hydra app (not the compose API, not ``HYDRA_FULL_ERROR=1``)."""
-    if os.environ.get("HYDRA_FULL_ERROR") == "1":
-        return False
-    try:
-        from hydra.core.hydra_config import HydraConfig
-
-        return HydraConfig.initialized() and Path(str(HydraConfig.get().runtime.output_dir)).is_dir()
-    except Exception:  # noqa: BLE001 - no Hydra runtime: leave exceptions alone
-        return False
-
-
-def error_line(exc: Exception) -> str:
-    """``<type>: <message>`` of the error a user should read. Hydra's ``instantiate`` wraps a
-    constructor's own error (the one naming the file or field) in a three-line
-    ``InstantiationException``; that one is shown instead, with the config node it was building."""
-    where = ""
-    while isinstance(exc, InstantiationException) and isinstance(exc.__cause__, Exception):
-        key = re.search(r"full_key: (\S+)", str(exc))
-        where = f" (building {key.group(1)})" if key else where
-        exc = exc.__cause__
-    return f"{type(exc).__name__}: {exc}{where}"
-
 
 
 @dataclass
