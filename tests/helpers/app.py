@@ -51,7 +51,13 @@ def app_command(args: Sequence[str]) -> list[str]:
 def run_app(
     args: Sequence[str], env: dict[str, str], cwd: Path, timeout: float = 180
 ) -> subprocess.CompletedProcess:
-    """Run the app to completion; stdout and stderr captured as text."""
+    """Run the app to completion in a process of its own, forked warm (``tests.helpers.warm``: the
+    imports are paid once per test process); stdout and stderr captured as text."""
+    from tests.helpers.warm import warm_app
+
+    server = warm_app()
+    if server is not None:
+        return server.run(args, env, cwd, timeout)
     return subprocess.run(
         app_command(args), env=env, cwd=cwd, capture_output=True, text=True, timeout=timeout, check=False
     )
@@ -81,7 +87,8 @@ class AppRun:
 
 @dataclass
 class Started:
-    """An app subprocess in its own process group (so a signal reaches Hydra and its workers)."""
+    """An app process in its own process group (so a signal reaches Hydra and its workers); ``proc``
+    is a ``subprocess.Popen`` or its warm equivalent (``tests.helpers.warm.WarmProcess``)."""
 
     proc: subprocess.Popen
     log: Path
@@ -102,6 +109,12 @@ class Started:
 
 
 def start_app(args: Sequence[str], env: dict[str, str], cwd: Path, log: Path) -> Started:
+    """The app started in the background (warm, see ``run_app``), stdout and stderr into ``log``."""
+    from tests.helpers.warm import warm_app
+
+    server = warm_app()
+    if server is not None:
+        return Started(server.start(args, env, cwd, log), log)
     with open(log, "wb") as handle:
         proc = subprocess.Popen(
             app_command(args),

@@ -54,7 +54,8 @@ def write_dataset(
             for k in range(per_map):
                 gt, obs = sample(size, rng)
                 name = f"{map_id}.png" if per_map == 1 else f"{map_id}_{k:03d}.png"
-                h_obs, h_gt = layout.write_pair(root, split, name, layout.encode_obs(obs), layout.encode_gt(gt))
+                h_obs, h_gt = layout.write_pair(root, split, name, layout.encode_obs(obs),
+                                                layout.encode_gt(gt))
                 records.append(layout.SampleRecord(name, split, "tiny", map_id, 0, k, size / 2, size / 2, 0.0,
                                                    float((obs != 0.5).mean()), h_obs, h_gt))
     layout.write_manifest(root / layout.MANIFEST, records)
@@ -63,5 +64,5 @@ def write_dataset(
 
 def make_tiny_dataset(root: Path, n_train: int = 16, n_test: int = 6, size: int = 32, seed: int = 0) -> Path:
     """Each sample its own map: ``train0000.png``… and ``test0000.png``…"""
-    maps = {"train": [f"train{i:04d}" for i in range(n_train)], "test": [f"test{i:04d}" for i in range(n_test)]}
+    maps = {split: [f"{split}{i:04d}" for i in range(n)] for split, n in (("train", n_train), ("test", n_test))}
     return write_dataset(root, maps, size=size, seed=seed)

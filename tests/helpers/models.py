@@ -38,7 +38,7 @@ NARROW_MODELS: dict[str, list[str]] = {
 
 
 def model_cfg(name: str, overrides: list[str] = ()):
-    """``conf/model/<name>.yaml`` as loaded, with ``model.key=value`` overrides (e.g. ``SMALL_MODELS[name]``)."""
+    """``conf/model/<name>.yaml`` as loaded, with ``model.key=value`` overrides (``SMALL_MODELS[name]``...)."""
     import yaml
 
     cfg = OmegaConf.load(CONF / f"{name}.yaml")
@@ -62,7 +62,9 @@ def small_conf(dest: Path) -> Path:
     return dest
 
 
-def base_overrides(root: Path, dataset: Path, epochs: int = 2, experiment: str = "sensemap-bench") -> list[str]:
+def base_overrides(
+    root: Path, dataset: Path, epochs: int = 2, experiment: str = "sensemap-bench"
+) -> list[str]:
     """Hydra overrides for a quick CPU training into a temporary project root."""
     return [
         f"tracking.uri=sqlite:///{root}/mlflow.db",

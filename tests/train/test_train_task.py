@@ -10,7 +10,6 @@ from __future__ import annotations
 import itertools
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -19,7 +18,7 @@ import pytest
 import torch
 from mlflow.tracking import MlflowClient
 
-from tests.helpers.app import REPO, app_env, run_app
+from tests.helpers.app import REPO, app_env, run_app, start_app
 from tests.helpers.data import make_tiny_dataset
 from tests.helpers.models import base_overrides, small_conf
 
@@ -167,10 +166,8 @@ def test_sigkilled_training_resumes_into_the_same_run_and_evaluates(root, conf, 
         "-cp", str(conf), "model=unet", "loss=mse", *base_overrides(root, dataset, epochs, exp),
         "trainer.batch_size=2", "trainer.test.fid=false", "trainer.grid_every=4",
     ]  # fmt: skip
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "sensemap_bench", *args], cwd=REPO, env=env_of(root),
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+    app = start_app(args, env_of(root), REPO, tmp_path / "train1.log")
+    proc = app.proc
     try:
         deadline = time.monotonic() + 240
         ckpts = root / "outputs" / "checkpoints"
@@ -180,17 +177,15 @@ def test_sigkilled_training_resumes_into_the_same_run_and_evaluates(root, conf, 
             found = [p for p in ckpts.glob("*/last.ckpt") if p.parent.name not in seen_keys]
             epoch = last_epoch(found[0]) if found else None
             if epoch is not None and epoch >= 1:
-                proc.send_signal(signal.SIGKILL)
+                app.signal(signal.SIGKILL)
                 killed_after = epoch
                 break
             time.sleep(0.02)
         proc.wait(timeout=60)
     finally:
         if proc.poll() is None:
-            proc.kill()
-    assert killed_after is not None, (
-        f"training never reached epoch 1 / ended early:\n{proc.stderr.read()[-4000:]}"
-    )
+            app.signal(signal.SIGKILL)
+    assert killed_after is not None, f"training never reached epoch 1 / ended early:\n{app.output()[-4000:]}"
     assert killed_after < epochs - 1, "kill came too late to test a resume"
 
     client, runs = runs_of(root, exp)

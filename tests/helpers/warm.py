@@ -1,0 +1,221 @@
+"""A warm start for the app processes of the end-to-end tests (``run_app`` and ``start_app`` in
+``tests.helpers.app``).
+
+Every ``python -m sensemap_bench`` begins by importing torch, Lightning, torchmetrics and MLflow:
+about 20 s of CPU on two cores, more than most test jobs then need. This server (one per test
+process) imports them once and forks one process per app run. That process is like a fresh one: its
+own working directory, environment, ``sys.path`` (from ``PYTHONPATH``), arguments, stdout/stderr,
+process group (a signal to it reaches the app and its pool workers), torch threads from
+``OMP_NUM_THREADS``; it runs ``sensemap_bench`` as ``__main__`` and exits with the app's exit
+status after the atexit handlers. Only imports ever ran in the server (no torch op, no thread), so
+forking it is safe. ``SENSEMAP_TEST_COLD=1`` starts every app cold instead.
+"""
+
+from __future__ import annotations
+
+import atexit
+import io
+import os
+import signal
+import subprocess
+import sys
+import time
+from multiprocessing.connection import Client, Listener
+from pathlib import Path
+
+PRELOAD = ("torch", "lightning", "torchmetrics", "mlflow", "mlflow.tracking", "pandas", "matplotlib",
+           "sensemap_bench.app", "sensemap_bench.tasks.train")
+#: thread settings the server must not fix for its children (each child applies its own)
+THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")
+
+
+def _streams(req: dict) -> None:
+    null = os.open(os.devnull, os.O_RDONLY)
+    os.dup2(null, 0)
+    out = os.open(req["stdout"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    os.dup2(out, 1)
+    err = out
+    if req["stderr"] != req["stdout"]:
+        err = os.open(req["stderr"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    os.dup2(err, 2)
+    unbuffered = bool(os.environ.get("PYTHONUNBUFFERED"))
+    for fd, name in ((1, "stdout"), (2, "stderr")):
+        raw = io.FileIO(fd, "w", closefd=False)
+        stream = io.TextIOWrapper(raw if unbuffered else io.BufferedWriter(raw), encoding="utf-8",
+                                  errors="backslashreplace" if fd == 2 else "strict",
+                                  write_through=unbuffered or fd == 2, line_buffering=fd == 2)
+        setattr(sys, name, stream)
+        setattr(sys, f"__{name}__", stream)
+
+
+def _child(req: dict) -> None:
+    """In the forked process: become the requested app process, run the app, exit with its status."""
+    os.setpgid(0, 0)
+    os.chdir(req["cwd"])
+    os.environ.clear()
+    os.environ.update(req["env"])
+    _streams(req)
+    extra = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
+    sys.path[:] = [req["cwd"], *extra, *[p for p in sys.path if p not in extra and p not in ("", ".")]]
+    if os.environ.get("OMP_NUM_THREADS"):
+        import torch
+
+        torch.set_num_threads(int(os.environ["OMP_NUM_THREADS"]))
+    import runpy
+
+    import sensemap_bench
+
+    sys.argv = [str(Path(sensemap_bench.__file__).with_name("__main__.py")), *req["args"]]
+    code = 0
+    try:
+        runpy.run_module("sensemap_bench", run_name="__main__", alter_sys=True)
+    except SystemExit as stop:  # what the interpreter makes of sys.exit(arg)
+        if stop.code is None or isinstance(stop.code, int):
+            code = stop.code or 0
+        else:
+            print(stop.code, file=sys.stderr)
+            code = 1
+    except BaseException:  # noqa: BLE001 - uncaught: the traceback and exit status 1, as python prints them
+        sys.excepthook(*sys.exc_info())
+        code = 1
+    _exit(code)
+
+
+def _exit(code: int) -> None:
+    """Shut down as the interpreter does (atexit handlers: MLflow, logging, pools; flushed streams)
+    but skip tearing down the thousands of preloaded modules (seconds, and nothing of the app's)."""
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    os._exit(code)
+
+
+def serve(name: str, authkey: bytes) -> None:
+    """Import ``PRELOAD``, then serve requests on the abstract socket ``name``: for each, a forked
+    waiter forks the app process, reports its pid, then its exit status, and ends."""
+    import ctypes
+    import importlib
+
+    ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG: end with the test process
+    for module in PRELOAD:
+        importlib.import_module(module)
+    signal.signal(signal.SIGCHLD, signal.SIG_IGN)  # waiters are reaped by the kernel
+    with Listener("\0" + name, authkey=authkey) as listener:  # abstract socket: no file to unlink
+        while True:
+            conn = listener.accept()
+            req = conn.recv()
+            if req is None:
+                return
+            if os.fork() == 0:  # the waiter
+                listener._listener._socket.close()
+                signal.signal(signal.SIGCHLD, signal.SIG_DFL)
+                pid = os.fork()
+                if pid == 0:
+                    conn.close()
+                    _child(req)
+                try:
+                    os.setpgid(pid, pid)  # set on both sides: no signal can reach it before
+                except OSError:
+                    pass
+                conn.send(pid)
+                _, status = os.waitpid(pid, 0)
+                conn.send(os.waitstatus_to_exitcode(status))
+                os._exit(0)
+            conn.close()
+
+
+class WarmProcess:
+    """The ``subprocess.Popen`` surface the tests use (pid, poll, wait, returncode) for a forked app."""
+
+    def __init__(self, conn, args) -> None:
+        self._conn = conn
+        self.args = args
+        self.pid: int = conn.recv()
+        self.returncode: int | None = None
+
+    def poll(self) -> int | None:
+        if self.returncode is None and self._conn.poll(0):
+            self.returncode = self._conn.recv()
+            self._conn.close()
+        return self.returncode
+
+    def wait(self, timeout: float | None = None) -> int:
+        if self.returncode is None:
+            if not self._conn.poll(timeout):
+                raise subprocess.TimeoutExpired(self.args, timeout)
+            self.poll()
+        return self.returncode
+
+
+class WarmApp:
+    """Client of one server (started on first use, one per test process)."""
+
+    def __init__(self) -> None:
+        self.authkey = os.urandom(16)
+        self.name = f"sensemap-warm-{os.getpid()}-{self.authkey.hex()[:8]}"
+        env = {k: v for k, v in os.environ.items() if k not in THREAD_VARS}
+        repo = str(Path(__file__).resolve().parents[2])
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (repo, env.get("PYTHONPATH")) if p)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-c", "import sys; from tests.helpers.warm import serve; "
+             "serve(sys.argv[1], bytes.fromhex(sys.argv[2]))", self.name, self.authkey.hex()],
+            env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, start_new_session=True,
+        )
+        atexit.register(self.close)
+
+    def _connect(self, timeout: float = 300):
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                return Client("\0" + self.name, authkey=self.authkey)
+            except (FileNotFoundError, ConnectionRefusedError):
+                if self.proc.poll() is not None or time.monotonic() > deadline:
+                    raise RuntimeError(f"the warm app server exited ({self.proc.returncode})") from None
+                time.sleep(0.1)
+
+    def start(self, args, env: dict[str, str], cwd: Path, stdout: Path, stderr: Path | None = None
+              ) -> WarmProcess:
+        """The app started with ``args``, stdout and stderr to the files (one file: ``stderr`` None)."""
+        conn = self._connect()
+        conn.send({"args": list(args), "env": dict(env), "cwd": str(cwd), "stdout": str(stdout),
+                   "stderr": str(stderr or stdout)})
+        return WarmProcess(conn, ["sensemap_bench", *args])
+
+    def run(self, args, env: dict[str, str], cwd: Path, timeout: float) -> subprocess.CompletedProcess:
+        """Like ``subprocess.run(app_command(args), capture_output=True, text=True, timeout=...)``."""
+        import tempfile
+
+        with tempfile.TemporaryDirectory(prefix="warm-") as tmp:
+            out, err = Path(tmp) / "stdout", Path(tmp) / "stderr"
+            proc = self.start(args, env, cwd, out, err)
+            try:
+                code = proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+                raise subprocess.TimeoutExpired(proc.args, timeout, out.read_text(errors="replace"),
+                                                err.read_text(errors="replace")) from None
+            return subprocess.CompletedProcess(proc.args, code, out.read_text(errors="replace"),
+                                               err.read_text(errors="replace"))
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            try:
+                with Client("\0" + self.name, authkey=self.authkey) as conn:
+                    conn.send(None)
+                self.proc.wait(timeout=10)
+            except Exception:  # noqa: BLE001 - a server that will not stop is killed
+                self.proc.kill()
+
+
+_SERVER: WarmApp | None = None
+
+
+def warm_app() -> WarmApp | None:
+    """This process's server (None under ``SENSEMAP_TEST_COLD=1``)."""
+    global _SERVER
+    if os.environ.get("SENSEMAP_TEST_COLD") == "1":
+        return None
+    if _SERVER is None or _SERVER.proc.poll() is not None:
+        _SERVER = WarmApp()
+    return _SERVER
