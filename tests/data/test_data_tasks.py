@@ -2,17 +2,12 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-from pathlib import Path
-
 import pandas as pd
 import pytest
 
 from sensemap_bench.data import layout
+from tests.helpers.app import REPO, app_env, run_app
 
-ROOT = Path(__file__).resolve().parents[2]
 TINY = [
     "dataset.samples=12", "dataset.crop_size=32", "dataset.sample_every_k=3", "dataset.samples_per_episode=3",
     "dataset.source.n_plans=8", "dataset.source.kinds=[apartment]", "world.meters_per_pixel=0.125",
@@ -23,12 +18,11 @@ TINY = [
 
 @pytest.mark.slow
 def test_build_then_stats_through_the_app(tmp_path):
-    env = {**os.environ, "SENSEMAP_ROOT": str(tmp_path), "MLFLOW_DISABLE_TELEMETRY": "true"}
+    env = app_env(tmp_path)
     common = [*TINY, f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", f"paths.reports={tmp_path}/reports",
               f"paths.datasets={tmp_path}/datasets"]
     for task in ("build_dataset", "stats"):
-        proc = subprocess.run([sys.executable, "-m", "sensemap_bench", f"task={task}", *common], cwd=ROOT,
-                              env=env, capture_output=True, text=True, timeout=600)
+        proc = run_app([f"task={task}", *common], env, REPO, timeout=600)
         assert proc.returncode == 0, proc.stderr[-3000:]
     assert "Table 3: coverage" in proc.stdout
     (dataset,) = [p for p in (tmp_path / "datasets").iterdir() if not p.name.startswith(".")]

@@ -64,5 +64,6 @@ def write_dataset(
 
 def make_tiny_dataset(root: Path, n_train: int = 16, n_test: int = 6, size: int = 32, seed: int = 0) -> Path:
     """Each sample its own map: ``train0000.png``… and ``test0000.png``…"""
-    maps = {split: [f"{split}{i:04d}" for i in range(n)] for split, n in (("train", n_train), ("test", n_test))}
+    counts = {"train": n_train, "test": n_test}
+    maps = {split: [f"{split}{i:04d}" for i in range(n)] for split, n in counts.items()}
     return write_dataset(root, maps, size=size, seed=seed)

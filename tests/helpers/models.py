@@ -38,7 +38,7 @@ NARROW_MODELS: dict[str, list[str]] = {
 
 
 def model_cfg(name: str, overrides: list[str] = ()):
-    """``conf/model/<name>.yaml`` as loaded, with ``model.key=value`` overrides (``SMALL_MODELS[name]``...)."""
+    """``conf/model/<name>.yaml`` as loaded, with ``model.key=value`` overrides (e.g. ``SMALL_MODELS``)."""
     import yaml
 
     cfg = OmegaConf.load(CONF / f"{name}.yaml")
