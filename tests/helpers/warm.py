@@ -82,8 +82,12 @@ def _child(req: dict) -> None:
 
 
 def _exit(code: int) -> None:
-    """Shut down as the interpreter does (atexit handlers: MLflow, logging, pools; flushed streams)
-    but skip tearing down the thousands of preloaded modules (seconds, and nothing of the app's)."""
+    """Shut down as the interpreter does (non-daemon threads joined and their exit hooks run, e.g. an
+    executor telling its workers to stop; then atexit handlers: MLflow, logging, pools; flushed
+    streams) but skip tearing down the thousands of preloaded modules (seconds, nothing of the app's)."""
+    import threading
+
+    threading._shutdown()
     atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):
         stream.flush()
