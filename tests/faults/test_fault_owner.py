@@ -21,7 +21,7 @@ from tests.faults.faults_helpers import (
     statuses,
     unet_train_args,
 )
-from tests.helpers.app import REPO, app_command, run_app, start_app, wait_for_file
+from tests.helpers.app import REPO, run_app, start_app, wait_for_file
 from tests.helpers.data import make_tiny_dataset
 from tests.helpers.models import small_conf
 
@@ -120,26 +120,15 @@ def test_two_identical_train_commands_started_together(store, tmp_path):
     conf = small_conf(tmp_path / "conf")
     args = unet_train_args(conf, store.root, dataset, 2)
     env = {**store.env, "OMP_NUM_THREADS": "1"}
-    procs = [
-        subprocess.Popen(
-            app_command(args),
-            env=env,
-            cwd=store.root,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        for _ in range(2)
-    ]
-    results = [(p, *p.communicate(timeout=800)) for p in procs]
-    codes = sorted(p.returncode for p, _, _ in results)
-    assert codes == [0, 1], [err[-2000:] for _, _, err in results]
-    (loser,) = [r for r in results if r[0].returncode == 1]
-    winner = next(r for r in results if r[0].returncode == 0)
+    apps = [start_app(args, env, store.root, tmp_path / f"{i}.out", tmp_path / f"{i}.err") for i in range(2)]
+    codes = sorted(app.wait(800) for app in apps)
+    assert codes == [0, 1], [app.errors()[-2000:] for app in apps]
+    (loser,) = [app for app in apps if app.proc.returncode == 1]
+    winner = next(app for app in apps if app.proc.returncode == 0)
     failed_with(
-        subprocess.CompletedProcess([], 1, loser[1], loser[2]),
+        subprocess.CompletedProcess([], 1, loser.output(), loser.errors()),
         "an identical train job (same config, run key",
-        f"process {winner[0].pid} on",
+        f"process {winner.proc.pid} on",
     )
     assert statuses(store.uri, "train") == ["FINISHED"]
     assert len(list((store.root / "outputs" / "checkpoints").iterdir())) == 1

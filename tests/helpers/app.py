@@ -92,6 +92,7 @@ class Started:
 
     proc: subprocess.Popen
     log: Path
+    err_log: Path | None = None
 
     def signal(self, signum: int) -> None:
         os.killpg(self.proc.pid, signum)
@@ -107,24 +108,31 @@ class Started:
     def output(self) -> str:
         return self.log.read_text(errors="replace")
 
+    def errors(self) -> str:
+        """What it wrote to stderr (``output()`` when both went to one log)."""
+        return (self.err_log or self.log).read_text(errors="replace")
 
-def start_app(args: Sequence[str], env: dict[str, str], cwd: Path, log: Path) -> Started:
-    """The app started in the background (warm, see ``run_app``), stdout and stderr into ``log``."""
+
+def start_app(
+    args: Sequence[str], env: dict[str, str], cwd: Path, log: Path, err_log: Path | None = None
+) -> Started:
+    """The app started in the background (warm, see ``run_app``): stdout and stderr into ``log`` (stderr
+    into ``err_log`` when given)."""
     from tests.helpers.warm import warm_app
 
     server = warm_app()
     if server is not None:
-        return Started(server.start(args, env, cwd, log), log)
-    with open(log, "wb") as handle:
+        return Started(server.start(args, env, cwd, log, err_log), log, err_log)
+    with open(log, "wb") as out, open(err_log or os.devnull, "wb") as err:
         proc = subprocess.Popen(
             app_command(args),
             env=env,
             cwd=cwd,
-            stdout=handle,
-            stderr=subprocess.STDOUT,
+            stdout=out,
+            stderr=err if err_log else subprocess.STDOUT,
             start_new_session=True,
         )
-    return Started(proc, log)
+    return Started(proc, log, err_log)
 
 
 def wait_for_file(path: Path, timeout: float, proc: subprocess.Popen | None = None) -> None:
