@@ -131,5 +131,5 @@ def test_manifest_catches_map_leak(tiny_dataset):
     records = layout.read_manifest(tiny_dataset / layout.MANIFEST)
     leaked = [r if r.split == "train" else layout.SampleRecord(**{**r.__dict__, "map_id": "m0"}) for r in records]
     layout.write_manifest(tiny_dataset / layout.MANIFEST, leaked)
-    with pytest.raises(layout.LayoutError, match=r"map\(s\) in both train and test: \['synthetic/m0'\]"):
+    with pytest.raises(layout.LayoutError, match=r"map\(s\) in both train and test: \['tiny/m0'\]"):
         layout.validate_dataset(tiny_dataset, check_hashes=False)

@@ -6,7 +6,8 @@ obstacle: a wall is seen). The segment is sampled at most ``step_px`` apart; whe
 samples lie in diagonally adjacent cells, the cell the segment passed through in between is worked
 out from where it crosses the two grid lines (both side cells when it goes exactly through the
 corner), so a segment cannot slip between two diagonally touching obstacle cells.
-Plain loops (compiled with numba only so that it finishes in seconds).
+Plain loops (compiled with numba only so that it finishes in seconds). Imported as
+``tests.world.lidar_oracle`` (the tests and benchmarks/world.py).
 """
 
 from __future__ import annotations
