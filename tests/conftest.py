@@ -64,10 +64,12 @@ def compose():
 
 @pytest.fixture(scope="session")
 def store_template(tmp_path_factory):
-    """One migrated MLflow sqlite file per session (per xdist worker), copied into every test's store."""
+    """One migrated MLflow sqlite file for the run (all xdist workers), copied into every test's store."""
     from tests.helpers.app import migrated_sqlite  # imported after the thread settings above
+    from tests.helpers.shared import built_once
 
-    return migrated_sqlite(tmp_path_factory.getbasetemp() / "template.db")
+    folder = built_once(tmp_path_factory, "store-template", lambda root: migrated_sqlite(root / "template.db"))
+    return migrated_sqlite(folder / "template.db")
 
 
 @pytest.fixture
