@@ -53,7 +53,13 @@ def app_command(args: Sequence[str]) -> list[str]:
 def run_app(
     args: Sequence[str], env: dict[str, str], cwd: Path, timeout: float = 180
 ) -> subprocess.CompletedProcess:
-    """Run the app to completion; stdout and stderr captured as text."""
+    """Run the app to completion in a process of its own, forked warm (``tests.helpers.warm``: the
+    imports are paid once per test process); stdout and stderr captured as text."""
+    from tests.helpers.warm import warm_app
+
+    server = warm_app()
+    if server is not None:
+        return server.run(args, env, cwd, timeout)
     return subprocess.run(
         app_command(args), env=env, cwd=cwd, capture_output=True, text=True, timeout=timeout, check=False
     )
@@ -83,10 +89,12 @@ class AppRun:
 
 @dataclass
 class Started:
-    """An app subprocess in its own process group (so a signal reaches Hydra and its workers)."""
+    """An app process in its own process group (so a signal reaches Hydra and its workers); ``proc``
+    is a ``subprocess.Popen`` or its warm equivalent (``tests.helpers.warm.WarmProcess``)."""
 
     proc: subprocess.Popen
     log: Path
+    err_log: Path | None = None
 
     def signal(self, signum: int) -> None:
         """Send ``signum`` to the app's whole process group."""
@@ -106,19 +114,31 @@ class Started:
         """The app's combined stdout and stderr so far."""
         return self.log.read_text(errors="replace")
 
+    def errors(self) -> str:
+        """What it wrote to stderr (``output()`` when both went to one log)."""
+        return (self.err_log or self.log).read_text(errors="replace")
 
-def start_app(args: Sequence[str], env: dict[str, str], cwd: Path, log: Path) -> Started:
-    """Start the app with ``args`` in its own process group, output to ``log``."""
-    with open(log, "wb") as handle:
+
+def start_app(
+    args: Sequence[str], env: dict[str, str], cwd: Path, log: Path, err_log: Path | None = None
+) -> Started:
+    """The app started in the background (warm, see ``run_app``): stdout and stderr into ``log`` (stderr
+    into ``err_log`` when given)."""
+    from tests.helpers.warm import warm_app
+
+    server = warm_app()
+    if server is not None:
+        return Started(server.start(args, env, cwd, log, err_log), log, err_log)
+    with open(log, "wb") as out, open(err_log or os.devnull, "wb") as err:
         proc = subprocess.Popen(
             app_command(args),
             env=env,
             cwd=cwd,
-            stdout=handle,
-            stderr=subprocess.STDOUT,
+            stdout=out,
+            stderr=err if err_log else subprocess.STDOUT,
             start_new_session=True,
         )
-    return Started(proc, log)
+    return Started(proc, log, err_log)
 
 
 def wait_for_file(path: Path, timeout: float, proc: subprocess.Popen | None = None) -> None:
