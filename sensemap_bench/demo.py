@@ -14,15 +14,19 @@ import time
 from pathlib import Path
 
 PRESET = ["experiment=demo"]
+#: The training sweeps run two jobs at once on one intra-op thread each (Hydra's joblib launcher):
+#: two processes keep both cores busy where one process on two threads scales ~1.6x, and a fixed
+#: thread count keeps the numerics independent of the machine's load (``task.threads=auto`` is not).
+PARALLEL_TRAIN = ["hydra/launcher=local_parallel", "hydra.launcher.n_jobs=2", "task.threads=1"]
 
 #: (title, arguments after ``python -m sensemap_bench``)
 STEPS: list[tuple[str, list[str]]] = [
     ("dataset", ["task=build_dataset", *PRESET]),
     ("dataset statistics (Tables 1-3)", ["task=stats", *PRESET]),
     ("training: Table 4 (UNet, SenseMapNet x MSE, mix)",
-     ["-m", "task=train", *PRESET, "model=unet,sensemapnet", "loss=mse,mix"]),
+     ["-m", "task=train", *PRESET, *PARALLEL_TRAIN, "model=unet,sensemapnet", "loss=mse,mix"]),
     ("training: Table 5 (LaMa-Fourier, SenseMapNetLarge)",
-     ["-m", "task=train", *PRESET, "model=lama_fourier,sensemapnet_large", "loss=mix"]),
+     ["-m", "task=train", *PRESET, *PARALLEL_TRAIN, "model=lama_fourier,sensemapnet_large", "loss=mix"]),
     # one budget, one model per row: the SenseMap explorers plan with Table 4/5's hybrid-loss models
     ("exploration: Table 6 (frontier, SenseMap, SenseMapLarge)",
      ["-m", "task=explore", *PRESET, "explorer=frontier,sensemap,sensemap_large",

@@ -20,3 +20,15 @@ def test_dry_run_lists_every_step_and_runs_nothing(capsys):
     assert demo.main(["--dry-run"]) == 0
     out = capsys.readouterr().out
     assert out.count("$ -m sensemap_bench") == len(demo.STEPS) and "== results" not in out
+
+
+def test_every_demo_step_composes(compose):
+    """Each step's overrides are valid for the config (a renamed key would fail only deep into a demo);
+    the training sweeps run two single-thread jobs at once on the joblib launcher."""
+    for title, step in demo.STEPS:
+        args = [a.split(",")[0] for a in step if a != "-m"]  # each sweep's first job
+        cfg = compose(*args, hydra=True)
+        assert cfg.scale == "demo", title
+        if "task=train" in args:
+            assert cfg.task.threads == 1
+            assert cfg.hydra.launcher.n_jobs == 2 and "joblib" in cfg.hydra.launcher._target_
