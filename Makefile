@@ -12,7 +12,7 @@ PG_PORT ?= 5433
 SERVER_OPTS ?=
 export MLFLOW_DISABLE_TELEMETRY := true
 
-.PHONY: install deps lint test test-fast demo report ui server bench clean
+.PHONY: install deps lint test test-fast demo report readme-figures ui server bench clean
 
 install: $(STAMP)
 
@@ -48,6 +48,10 @@ demo: $(STAMP)
 
 report: $(STAMP)
 	$(PY) -m sensemap_bench task=report
+
+## The README's pictures (docs/demo_*.png) from the demo's report (after make demo).
+readme-figures: $(STAMP)
+	$(PY) -m sensemap_bench.report.readme_figures
 
 ## The MLflow UI over the project's store, on loopback.
 ui: $(STAMP)
