@@ -42,6 +42,18 @@ log = logging.getLogger(__name__)
 # The frozen loss and metric networks (VGG16, LPIPS, Inception) are in eval mode on purpose; Lightning
 # warns about every such module at each fit start.
 warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode at the start of training")
+# Lightning 2.6's CombinedLoader builds torch's deprecated ``LeafSpec`` at every fit
+# (lightning/pytorch/utilities/_pytree.py); nothing of ours calls it, so a user cannot act on it.
+warnings.filterwarnings("ignore", message=r"`isinstance\(treespec, LeafSpec\)` is deprecated")
+
+
+def _not_an_advert(record: logging.LogRecord) -> bool:
+    """Lightning logs a "💡 Tip" advertising its cloud logger at every Trainer start; runs here log to
+    MLflow, so the line is noise in every training's output."""
+    return not str(record.msg).startswith("💡 Tip")
+
+
+logging.getLogger("lightning.pytorch.utilities.rank_zero").addFilter(_not_an_advert)
 
 #: Models whose own training protocol ``task.protocol: auto`` selects (by ``model._target_``).
 NATIVE_PROTOCOLS: dict[str, str] = {"baselines.lama_fourier.LamaFourier": "lama"}

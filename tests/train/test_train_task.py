@@ -87,7 +87,11 @@ def test_sweep_of_two_models_and_two_losses_gives_four_finished_children(root, c
         "loss=mse,mix",
         *base_overrides(root, dataset, 2, exp),
     ]
-    check(train(root, args))
+    proc = train(root, args)
+    check(proc)
+    # no noise a user cannot act on (issue 17): dependency deprecations and Lightning's cloud-logger tip
+    output = proc.stdout + proc.stderr
+    assert "deprecated" not in output and "💡 Tip" not in output, output[-3000:]
 
     mlflow.set_tracking_uri(uri_of(root))
     try:
