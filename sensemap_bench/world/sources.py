@@ -146,15 +146,28 @@ class HouseExpoSource:
                 yield load_houseexpo_bytes(p.read_bytes(), str(p), self.check_crossing)
 
 
+def files_under(root: Path, patterns: Sequence[str], source: str, exclude: str | None = None) -> list[Path]:
+    """The files matching ``patterns`` under the folder ``root`` (recursively, sorted), or ``[root]`` when
+    it is a file; a missing root or a folder without one such file is an error naming both, before
+    any build or episode starts (an empty folder is a wrong path, not an empty study)."""
+    if root.is_file():
+        return [root]
+    if not root.is_dir():
+        raise FileNotFoundError(f"{source}.root: {root} does not exist")
+    files = sorted({p for pattern in patterns for p in root.rglob(pattern)
+                    if exclude is None or not p.name.endswith(exclude)})
+    if not files:
+        raise FileNotFoundError(f"{source}.root: {root} holds no {' or '.join(patterns)} file")
+    return files
+
+
 class KTHSource:
     """KTH campus XML floors under ``root`` (recursively), deduplicated by sha256 of the file bytes
     (the dataset files some floors twice under two building folders); sorted by path."""
 
     def __init__(self, root: str, limit: int | None = None):
         self.root = Path(root)
-        if not self.root.exists():
-            raise FileNotFoundError(f"KTHSource.root: {self.root} does not exist")
-        files = sorted(self.root.rglob("*.xml")) if self.root.is_dir() else [self.root]
+        files = files_under(self.root, ("*.xml",), "KTHSource")
         seen: dict[str, Path] = {}
         self.duplicates: list[tuple[Path, Path]] = []
         for f in files:
@@ -194,12 +207,7 @@ class RosMapSource:
         check_modes("RosMapSource", outside, mask)
         self.outside, self.mask = outside, mask
         self.root = Path(root)
-        if self.root.is_file():
-            self.files = [self.root]
-        elif self.root.is_dir():
-            self.files = sorted(list(self.root.rglob("*.yaml")) + list(self.root.rglob("*.yml")))
-        else:
-            raise FileNotFoundError(f"RosMapSource.root: {self.root} does not exist")
+        self.files = files_under(self.root, ("*.yaml", "*.yml"), "RosMapSource")
 
     def __len__(self) -> int:
         return len(self.files)
@@ -226,12 +234,7 @@ class NpyMapSource:
         self.root = Path(root)
         self.resolution, self.free_values, self.free_below = float(resolution), tuple(free_values), free_below
         self.outside, self.mask = outside, mask
-        if self.root.is_file():
-            self.files = [self.root]
-        elif self.root.is_dir():
-            self.files = sorted(p for p in self.root.rglob("*.npy") if not p.name.endswith(".mask.npy"))
-        else:
-            raise FileNotFoundError(f"NpyMapSource.root: {self.root} does not exist")
+        self.files = files_under(self.root, ("*.npy",), "NpyMapSource", exclude=".mask.npy")
 
     def __len__(self) -> int:
         return len(self.files)

@@ -11,7 +11,13 @@ from sensemap_bench.world.kth import load_kth
 from sensemap_bench.world.procedural import generate_houseexpo
 from sensemap_bench.world.raster import rasterize
 from sensemap_bench.world.rosmap import load_rosmap
-from sensemap_bench.world.sources import HouseExpoSource, KTHSource, ProceduralSource, RosMapSource
+from sensemap_bench.world.sources import (
+    HouseExpoSource,
+    KTHSource,
+    NpyMapSource,
+    ProceduralSource,
+    RosMapSource,
+)
 from tests.helpers.maps import HOUSEEXPO, KTH
 
 SQUARE = {"verts": [[0, 0], [4, 0], [4, 3], [0, 3]], "id": "sq", "room_category": {"Bedroom": [[0, 0, 4, 3]]},
@@ -191,3 +197,16 @@ def test_real_kth_all_floors_parse_and_dedup():
         w = rasterize(plan, 0.0625, 3.2)
         reach.append(w.start_mask.sum() / max(1, (w.grid == 0).sum()))
     assert np.median(reach) > 0.5  # portals bridged: most free space is one connected region
+
+
+@pytest.mark.parametrize(("make", "pattern"), [
+    (lambda root: KTHSource(str(root)), r"\*\.xml"),
+    (lambda root: RosMapSource(str(root)), r"\*\.yaml or \*\.yml"),
+    (lambda root: NpyMapSource(str(root), resolution=0.05), r"\*\.npy"),
+])
+def test_a_folder_without_maps_is_an_error_naming_it(tmp_path, make, pattern):
+    (tmp_path / "notes.txt").write_text("no maps here")
+    with pytest.raises(FileNotFoundError, match=rf"root: {tmp_path} holds no {pattern} file"):
+        make(tmp_path)
+    with pytest.raises(FileNotFoundError, match=rf"root: {tmp_path / 'nope'} does not exist"):
+        make(tmp_path / "nope")
