@@ -91,6 +91,9 @@ def resolve_predictor_source(explorer_cfg: DictConfig, tracking_uri: str, scale:
     hint = "set explorer.predictor.scale / .loss, or train one at this size"
     if p.get("checkpoint"):
         path = Path(str(p.checkpoint))
+        if not path.is_file():
+            raise FileNotFoundError(f"explorer.predictor.checkpoint: {path} is not a file (expected a Lightning "
+                                    "checkpoint of a training run, e.g. outputs/checkpoints/<run>/best.ckpt)")
         facts = checkpoint_facts(path)
         wanted = {k: v for k, v in want.items() if k != "scale" and (k == "input_px" or facts.get(k))}
         problems = fit_problems(facts, wanted)

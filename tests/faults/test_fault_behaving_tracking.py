@@ -92,7 +92,7 @@ def test_explore_with_a_checkpoint_that_does_not_exist(store, tmp_path, monkeypa
     missing = tmp_path / "no_such.ckpt"
     args = [*EXPLORE, "explorer=sensemap", f"explorer.predictor.checkpoint={missing}"]
     res = app_in_process(args, store, monkeypatch, capsys)
-    run_id = job_failed(res, "FileNotFoundError", f"checkpoint {missing} does not exist")
+    run_id = job_failed(res, "FileNotFoundError", f"explorer.predictor.checkpoint: {missing} is not a file")
     assert run_status(store.uri, run_id) == "FAILED" and statuses(store.uri) == ["FAILED"]
 
 
