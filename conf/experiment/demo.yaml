@@ -2,6 +2,11 @@
 # CPU minutes: the whole study at demo scale (`make demo`). The models are the paper's, full size;
 # what shrinks is the data (128-px crops read at 64 px) and the training budget, so numbers are a
 # smoke-level reproduction, not paper-comparable (and backbones are random: weights=random).
+defaults:
+  # Table 6's SenseMap explorers predict through the exported ONNX graph under onnxruntime: the
+  # deployed form a robot runs, and at 64 px about 1.8x faster per step than torch eager on a CPU
+  # without AMX (the model is 86 % of a torch episode's time; benchmarks/onboard.py measures both)
+  - override /predictor: onnxruntime
 scale: demo
 pretrained: false
 # Dataset (issue 4): 128×128 crops (L = 64 px = 4 m at 0.0625 m/px) from procedural plans, ~3 min on 2 cores.

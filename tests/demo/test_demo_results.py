@@ -32,3 +32,5 @@ def test_every_demo_step_composes(compose):
         if "task=train" in args:
             assert cfg.task.threads == 1
             assert cfg.hydra.launcher.n_jobs == 2 and "joblib" in cfg.hydra.launcher._target_
+        if "task=explore" in args:  # Table 6 explores with the deployed ONNX predictor
+            assert cfg.predictor.backend == "onnxruntime"
