@@ -13,7 +13,8 @@ Per model, at 640² and at the demo input size (64², the ``experiment=demo`` cr
   thread at one thread). Variants: ``torch.fp32_eager`` (the plain model in eval mode: the
   reference), ``torch.fp32`` (deployed: BN folded, conv+ReLU fused, channels_last), ``torch.bf16``
   (only where ``hardware.fast_bf16()``; elsewhere it is emulated, listed in ``skipped``),
-  ``onnxruntime.fp32`` and ``onnxruntime.int8`` (static QDQ, calibrated on training crops).
+  ``onnxruntime.fp32`` and ``onnxruntime.int8`` (static QDQ, calibrated on training crops),
+  ``openvino.fp32``, ``openvino.bf16`` (where fast) and ``openvino.int8`` (NNCF, same crops).
 * ``speedup[_demo].<model>.<backend>.<precision>`` = fp32_eager latency / variant latency (same run),
   ``cpu_speedup...`` on thread CPU time.
 * ``ssim_delta[_demo]`` / ``iou_delta[_demo]``: SSIM and obstacle IoU on the unobserved pixels of the
@@ -146,6 +147,11 @@ def upscale(a: np.ndarray, size: int) -> np.ndarray:
 # --------------------------------------------------------------------------- variants
 
 
+#: every backend × precision timed against torch.fp32_eager (bf16 only where hardware.fast_bf16())
+VARIANTS = (("torch", "fp32"), ("torch", "bf16"), ("onnxruntime", "fp32"), ("onnxruntime", "int8"),
+            ("openvino", "fp32"), ("openvino", "bf16"), ("openvino", "int8"))
+
+
 def variants(model: torch.nn.Module, size: int, calib: np.ndarray, threads: int, skipped: list[str]) -> dict:
     """name -> batch-1 callable (numpy in, logits out) for every backend × precision worth timing."""
     torch.set_num_threads(threads)
@@ -156,9 +162,9 @@ def variants(model: torch.nn.Module, size: int, calib: np.ndarray, threads: int,
             return eager(torch.from_numpy(x)).numpy()
 
     out = {"torch.fp32_eager": eager_fn}
-    for backend, precision in (("torch", "fp32"), ("torch", "bf16"), ("onnxruntime", "fp32"), ("onnxruntime", "int8")):
+    for backend, precision in VARIANTS:
         if precision == "bf16" and not fast_bf16():
-            skipped.append(f"torch.bf16 at {size}: hardware.fast_bf16() is false here (bf16 emulated)")
+            skipped.append(f"{backend}.bf16 at {size}: hardware.fast_bf16() is false here (bf16 emulated)")
             continue
         t0 = time.perf_counter()
         out[f"{backend}.{precision}"] = deploy(model, size, DeploySettings(backend=backend, precision=precision,

@@ -9,14 +9,18 @@ Backends:
 * ``onnxruntime``: the model exported to ONNX (``export.export_onnx``, batch 1, one input size) and run
   by onnxruntime's CPU provider with all graph optimisations. ``int8`` is static QDQ quantisation
   (per-channel int8 weights, uint8 activations, min/max ranges calibrated on training crops).
+* ``openvino``: the same ONNX file compiled by OpenVINO's CPU plugin (``deploy_openvino``); ``int8``
+  is NNCF post-training quantisation calibrated on training crops, ``bf16`` only where
+  ``hardware.fast_bf16()``; ``auto`` = bf16 there, else fp32.
 
 ``auto`` picks int8 only where :data:`INT8_AUTO` says the benchmark measured it faster *and* as good
-(``benchmarks/onboard.py``); bf16 on onnxruntime is not offered (no bf16 CPU kernels for convs).
+(``benchmarks/onboard.py``); bf16 on onnxruntime is not offered (no bf16 CPU kernels for convs). On
+openvino int8 is chosen explicitly (``predictor.precision=int8``): it needs calibration crops.
 
 Exports and quantised graphs are cached on disk (``$SENSEMAP_CACHE/deploy``, keyed by the weights,
 the input size, the precision and the calibration crops), so the explorer's worker processes and
 repeated runs pay the export once. A backend that cannot be used fails with :class:`BackendError`,
-whose message starts with the setting (``predictor.backend=onnxruntime: ...``).
+whose message starts with the setting (``predictor.backend=openvino: ...``).
 """
 
 from __future__ import annotations
@@ -36,9 +40,9 @@ from torch import nn
 
 log = logging.getLogger(__name__)
 
-BACKENDS = ("torch", "onnxruntime")
+BACKENDS = ("torch", "onnxruntime", "openvino")
 PRECISIONS = ("auto", "fp32", "bf16", "int8")
-SUPPORTED = {"torch": ("fp32", "bf16"), "onnxruntime": ("fp32", "int8")}
+SUPPORTED = {"torch": ("fp32", "bf16"), "onnxruntime": ("fp32", "int8"), "openvino": ("fp32", "bf16", "int8")}
 #: ``auto`` on onnxruntime picks int8 (on CPUs with int8 dot-product instructions) when this is true.
 #: False: measured only on a CPU without them (2-core Xeon, AVX-512, no VNNI/AMX), where static int8
 #: was 1.15x faster than fp32 at 640² but slower at 64² (benchmarks/onboard.py); ``precision=int8`` opts in.
@@ -113,7 +117,7 @@ def choose_precision(settings: DeploySettings) -> str:
     """``auto`` resolved by capability (module docstring); an explicit choice is kept."""
     if settings.precision != "auto":
         return settings.precision
-    if settings.backend == "torch":
+    if settings.backend in ("torch", "openvino"):
         from sensemap_bench.hardware import fast_bf16
 
         return "bf16" if fast_bf16() else "fp32"
@@ -220,9 +224,10 @@ def _atomic(dest: Path, write: Callable[[Path], None]) -> Path:
     return dest
 
 
-def exported(model: nn.Module, size: tuple[int, int], folder: Path | None = None) -> Path:
+def exported(model: nn.Module, size: tuple[int, int], folder: Path | None = None,
+             backend: str = "onnxruntime") -> Path:
     """The fp32 ONNX file of ``model`` at ``size`` (cached); a model that does not export is a
-    :class:`BackendError` naming the backend and the model."""
+    :class:`BackendError` naming ``backend`` (the one that wanted the file) and the model."""
     from sensemap_bench.models.export import OPSET, export_onnx
 
     folder = folder or cache_root()
@@ -236,7 +241,7 @@ def exported(model: nn.Module, size: tuple[int, int], folder: Path | None = None
         raise
     except Exception as exc:  # noqa: BLE001 - any exporter failure: one line naming backend and model
         first = next((ln.strip() for ln in str(exc).splitlines() if ln.strip()), type(exc).__name__)
-        raise BackendError(f"predictor.backend=onnxruntime: model {name} does not export to ONNX at "
+        raise BackendError(f"predictor.backend={backend}: model {name} does not export to ONNX at "
                            f"{size[0]}x{size[1]} ({type(exc).__name__}: {first[:300]})") from None
     log.info("exported %s at %dx%d to %s", name, size[0], size[1], dest)
     return dest
@@ -337,18 +342,34 @@ def deploy(model: nn.Module, size: int | tuple[int, int], settings: DeploySettin
     if settings.backend == "torch":
         return TorchRuntime(model, size, precision, threads, device)
     if str(device) != "cpu":
-        raise BackendError(f"predictor.backend=onnxruntime: runs on the CPU provider only, got device {device}")
+        raise BackendError(f"predictor.backend={settings.backend}: runs on the CPU only, got device {device}")
+    if settings.backend == "openvino":
+        from sensemap_bench.models import deploy_openvino as dov
+
+        dov.import_openvino()
+        path = exported(model, size, backend="openvino")
+        if precision == "int8":
+            dov.import_nncf()
+            path = dov.quantised_ir(path, _int8_crops(settings, size, calibration))
+        return dov.OpenVinoRuntime(path, size, precision, threads)
     import_onnxruntime()
     path = exported(model, size)
     if precision == "int8":
-        crops = calibration() if callable(calibration) else calibration
-        if crops is None:
-            if settings.calibration_root is None:
-                raise BackendError("predictor.precision=int8: no training crops to calibrate on (load the model "
-                                   "by run id, or set predictor.calibration_root to a dataset folder)")
-            crops = calibration_crops(settings.calibration_root, settings.calibration_crops, size)
-        path = quantised(path, np.asarray(crops, dtype=np.float32)[: settings.calibration_crops])
+        path = quantised(path, _int8_crops(settings, size, calibration))
     return OnnxRuntime(path, size, precision, threads)
+
+
+def _int8_crops(settings: DeploySettings, size: tuple[int, int],
+                calibration: np.ndarray | Callable[[], np.ndarray] | None) -> np.ndarray:
+    """The calibration crops int8 needs: given (or given by a callable), else read from
+    ``settings.calibration_root``."""
+    crops = calibration() if callable(calibration) else calibration
+    if crops is None:
+        if settings.calibration_root is None:
+            raise BackendError("predictor.precision=int8: no training crops to calibrate on (load the model "
+                               "by run id, or set predictor.calibration_root to a dataset folder)")
+        crops = calibration_crops(settings.calibration_root, settings.calibration_crops, size)
+    return np.asarray(crops, dtype=np.float32)[: settings.calibration_crops]
 
 
 class DeployedModel(nn.Module):
