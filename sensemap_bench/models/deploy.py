@@ -181,10 +181,15 @@ class OnnxRuntime(Runtime):
         self.input_name = self.session.get_inputs()[0].name
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        x = np.ascontiguousarray(x, dtype=np.float32)
-        if x.shape[0] == 1:
-            return self.session.run(None, {self.input_name: x})[0]
-        return np.concatenate([self.session.run(None, {self.input_name: x[i:i + 1]})[0] for i in range(len(x))])
+        return per_item(lambda xi: self.session.run(None, {self.input_name: xi})[0], x)
+
+
+def per_item(one: Callable[[np.ndarray], np.ndarray], x: np.ndarray) -> np.ndarray:
+    """``one`` (a batch-1 graph) over the items of the float32 batch ``x``, outputs stacked."""
+    x = np.ascontiguousarray(x, dtype=np.float32)
+    if x.shape[0] == 1:
+        return one(x)
+    return np.concatenate([one(x[i:i + 1]) for i in range(len(x))])
 
 
 def import_onnxruntime():
@@ -347,9 +352,10 @@ def deploy(model: nn.Module, size: int | tuple[int, int], settings: DeploySettin
         from sensemap_bench.models import deploy_openvino as dov
 
         dov.import_openvino()
-        path = exported(model, size, backend="openvino")
         if precision == "int8":
             dov.import_nncf()
+        path = exported(model, size, backend="openvino")
+        if precision == "int8":
             path = dov.quantised_ir(path, _int8_crops(settings, size, calibration))
         return dov.OpenVinoRuntime(path, size, precision, threads)
     import_onnxruntime()

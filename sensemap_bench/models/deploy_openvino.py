@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sensemap_bench.models.deploy import BackendError, Runtime
+from sensemap_bench.models.deploy import BackendError, Runtime, per_item
 
 log = logging.getLogger(__name__)
 
@@ -78,10 +78,8 @@ class OpenVinoRuntime(Runtime):
         return np.array(self.request.infer({0: x})[self.output], dtype=np.float32, copy=True)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        x = np.ascontiguousarray(x, dtype=np.float32)
-        if x.shape[0] == 1:
-            return self._one(x)
-        return np.concatenate([self._one(x[i:i + 1]) for i in range(len(x))])
+        """Logits for the batch ``x``, one item at a time."""
+        return per_item(self._one, x)
 
 
 def quantised_ir(fp32_path: Path, crops: np.ndarray) -> Path:

@@ -1,9 +1,9 @@
 """Deployed backends (sensemap_bench/models/deploy.py) on a checkpoint trained here for a few steps.
 
-Tolerances: torch fp32 and onnxruntime fp32 run the same graph in the same precision, so their
-obstacle probabilities agree to 1e-4; int8 is an approximation: its probabilities stay within 0.05
-of fp32 on average and its obstacle/free decisions agree on at least 98 % of the pixels where fp32 is
-not in doubt (|p - 0.5| > 0.1; the briefly trained model leaves many pixels near 0.5).
+Tolerances: torch fp32, onnxruntime fp32 and openvino fp32 run the same graph in the same precision, so
+their obstacle probabilities agree to 1e-4; int8 (either backend) is an approximation: its probabilities
+stay within 0.05 of fp32 on average and its obstacle/free decisions agree on at least 98 % of the pixels
+where fp32 is not in doubt (|p - 0.5| > 0.1; the briefly trained model leaves many pixels near 0.5).
 """
 
 from __future__ import annotations
@@ -84,12 +84,13 @@ def probs(pred, x: np.ndarray) -> np.ndarray:
     return np.stack([pred(c) for c in x])
 
 
-def test_torch_and_onnxruntime_agree_on_a_trained_checkpoint(trained):
+@pytest.mark.parametrize("backend", ["onnxruntime", "openvino"])
+def test_torch_and_exported_backends_agree_on_a_trained_checkpoint(trained, backend):
     path, _ = trained
     x, _ = room_batch(4, seed=7)
     ref = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="torch", precision="fp32"))
-    ort = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="onnxruntime"))
-    assert (ref.runtime.label, ort.runtime.label) == ("torch.fp32", "onnxruntime.fp32")
+    ort = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend=backend, precision="fp32"))
+    assert (ref.runtime.label, ort.runtime.label) == ("torch.fp32", f"{backend}.fp32")
     p_ref, p_ort = probs(ref, x), probs(ort, x)
     assert p_ref.std() > 0.05  # trained: not a constant map
     assert np.abs(p_ort - p_ref).max() <= FP32_TOL
@@ -98,14 +99,24 @@ def test_torch_and_onnxruntime_agree_on_a_trained_checkpoint(trained):
     assert np.abs(ort(big) - ref(big)).max() <= FP32_TOL
 
 
-def test_int8_is_calibrated_on_training_crops_and_close_to_fp32(trained):
+def quantise_ops(runtime) -> int:
+    """How many quantisation nodes the runtime's int8 graph holds (ONNX QDQ or OpenVINO FakeQuantize)."""
+    if runtime.backend == "onnxruntime":
+        return sum(n.op_type == "QuantizeLinear" for n in onnx.load(str(runtime.path)).graph.node)
+    import openvino as ov
+
+    return sum(op.get_type_name() == "FakeQuantize" for op in ov.Core().read_model(str(runtime.path)).get_ops())
+
+
+@pytest.mark.parametrize("backend", ["onnxruntime", "openvino"])
+def test_int8_is_calibrated_on_training_crops_and_close_to_fp32(trained, backend):
     path, data = trained
     x, _ = room_batch(4, seed=8)
-    ref = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="onnxruntime"))
+    ref = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend=backend, precision="fp32"))
     q = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(
-        backend="onnxruntime", precision="int8", calibration_root=str(data), calibration_crops=8))
-    graph = onnx.load(str(q.runtime.path))
-    assert sum(n.op_type == "QuantizeLinear" for n in graph.graph.node) > 10
+        backend=backend, precision="int8", calibration_root=str(data), calibration_crops=8))
+    assert q.runtime.label == f"{backend}.int8"
+    assert quantise_ops(q.runtime) > 10
     p_ref, p_q = probs(ref, x), probs(q, x)
     assert 0 < np.abs(p_q - p_ref).mean() <= INT8_MEAN_TOL
     sure = np.abs(p_ref - 0.5) > 0.1
@@ -113,7 +124,24 @@ def test_int8_is_calibrated_on_training_crops_and_close_to_fp32(trained):
           "sure share", sure.mean())
     assert sure.mean() > 0.2 and ((p_q > 0.5) == (p_ref > 0.5))[sure].mean() >= INT8_MIN_AGREE
     with pytest.raises(BackendError, match="predictor.precision=int8: no training crops"):
-        load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="onnxruntime", precision="int8"))
+        load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend=backend, precision="int8"))
+
+
+def test_openvino_compiles_for_the_chosen_threads_and_precision(trained):
+    import openvino as ov
+
+    path, data = trained
+    fp32 = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="openvino", precision="fp32",
+                                                                                threads=2)).runtime
+    # f32 is asked for explicitly: left alone, the plugin would run bf16 on CPUs with bf16 instructions
+    assert fp32.compiled.get_property("INFERENCE_PRECISION_HINT") == ov.Type.f32
+    assert (fp32.compiled.get_property("INFERENCE_NUM_THREADS"), fp32.threads) == (2, 2)
+    q = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(
+        backend="openvino", precision="int8", calibration_root=str(data), calibration_crops=8)).runtime
+    assert q.path.suffix == ".xml" and q.path.with_suffix(".bin").is_file()
+    again = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(
+        backend="openvino", precision="int8", calibration_root=str(data), calibration_crops=8)).runtime
+    assert again.path == q.path and not list(q.path.parent.glob(".*"))  # cached; no scratch folder left
 
 
 def test_export_is_cached(trained):
@@ -124,7 +152,8 @@ def test_export_is_cached(trained):
     assert b.runtime.path == a.runtime.path and b.runtime.path.stat().st_mtime_ns == stamp
 
 
-def test_deployed_model_evaluates_like_the_model(trained):
+@pytest.mark.parametrize("backend", ["onnxruntime", "openvino"])
+def test_deployed_model_evaluates_like_the_model(trained, backend):
     from sensemap_bench.train.evaluation import EvalSettings, evaluate_predictor
 
     path, _ = trained
@@ -135,17 +164,25 @@ def test_deployed_model_evaluates_like_the_model(trained):
     loader = DataLoader(TensorDataset(torch.from_numpy(x), torch.from_numpy(y)), batch_size=4)
     settings = EvalSettings(pretrained=False, lpips=False, fid=False, latency_reps=1)
     ref = evaluate_predictor(model, loader, settings)
-    dep = evaluate_predictor(DeployedModel(model, deploy(model, SIZE, DeploySettings(backend="onnxruntime"))),
+    dep = evaluate_predictor(DeployedModel(model, deploy(model, SIZE, DeploySettings(backend=backend, precision="fp32"))),
                              loader, settings)
     assert dep["params/total"] == ref["params/total"]
     for key in ("test/ssim", "test/iou_unobserved"):
         assert dep[key] == pytest.approx(ref[key], abs=1e-4), key
 
 
-def test_missing_onnxruntime_is_a_clear_error(monkeypatch):
-    monkeypatch.setitem(sys.modules, "onnxruntime", None)  # import fails as if not installed
-    with pytest.raises(BackendError, match=r"^predictor.backend=onnxruntime: onnxruntime is not installed"):
-        deploy(build_model(CFG), SIZE, DeploySettings(backend="onnxruntime"))
+@pytest.mark.parametrize("backend", ["onnxruntime", "openvino"])
+def test_missing_backend_package_is_a_clear_error(monkeypatch, backend):
+    monkeypatch.setitem(sys.modules, backend, None)  # import fails as if not installed
+    with pytest.raises(BackendError, match=rf"^predictor.backend={backend}: {backend} is not installed"):
+        deploy(build_model(CFG), SIZE, DeploySettings(backend=backend))
+
+
+def test_missing_nncf_is_a_clear_error_for_openvino_int8(monkeypatch):
+    monkeypatch.setitem(sys.modules, "nncf", None)
+    with pytest.raises(BackendError, match=r"^predictor.backend=openvino: precision int8 needs nncf"):
+        deploy(build_model(CFG).eval(), SIZE, DeploySettings(backend="openvino", precision="int8"),
+               calibration=room_batch(2, seed=0)[0])
 
 
 @torch.library.custom_op("sensemap_test::twice", mutates_args=())
@@ -169,17 +206,18 @@ class NotExportable(MapPredictor):
         return self.conv(twice(x))
 
 
-def test_model_that_does_not_export_is_a_clear_error(tmp_path, monkeypatch):
+@pytest.mark.parametrize("backend", ["onnxruntime", "openvino"])
+def test_model_that_does_not_export_is_a_clear_error(tmp_path, monkeypatch, backend):
     monkeypatch.setenv("SENSEMAP_CACHE", str(tmp_path))
     model = NotExportable().eval()
     deploy(model, 8, DeploySettings(backend="torch"))  # fine eagerly
-    with pytest.raises(BackendError, match=r"^predictor.backend=onnxruntime: model NotExportable does not export"):
-        deploy(model, 8, DeploySettings(backend="onnxruntime"))
+    with pytest.raises(BackendError, match=rf"^predictor.backend={backend}: model NotExportable does not export"):
+        deploy(model, 8, DeploySettings(backend=backend))
     assert not list(tmp_path.rglob("*.onnx"))  # nothing half-written left behind
 
 
 @pytest.mark.parametrize("kw, needle", [
-    ({"backend": "tensorrt"}, "predictor.backend=tensorrt: expected one of torch, onnxruntime"),
+    ({"backend": "tensorrt"}, "predictor.backend=tensorrt: expected one of torch, onnxruntime, openvino"),
     ({"backend": "onnxruntime", "precision": "bf16"}, "predictor.backend=onnxruntime: precision bf16 is not offered"),
     ({"backend": "torch", "precision": "int8"}, "predictor.backend=torch: precision int8 is not offered"),
     ({"precision": "fp8"}, "predictor.precision=fp8: expected one of"),
@@ -197,6 +235,7 @@ def test_precision_and_threads_follow_capability(monkeypatch):
     for fast, want in ((True, "bf16"), (False, "fp32")):
         monkeypatch.setattr(hw, "fast_bf16", lambda fast=fast: fast)
         assert choose_precision(DeploySettings()) == want
+        assert choose_precision(DeploySettings(backend="openvino")) == want
     assert choose_precision(DeploySettings(precision="fp32")) == "fp32"
     monkeypatch.setattr(dep, "INT8_AUTO", True)
     monkeypatch.setattr(dep, "int8_hardware", lambda: True)
@@ -210,25 +249,29 @@ def test_precision_and_threads_follow_capability(monkeypatch):
 
 
 @pytest.mark.parametrize("overrides, backend", [([], "torch"), (["predictor=onnxruntime"], "onnxruntime"),
-                                                (["predictor.backend=onnxruntime"], "onnxruntime")])
+                                                (["predictor.backend=onnxruntime"], "onnxruntime"),
+                                                (["predictor=openvino"], "openvino")])
 def test_config_chooses_the_backend(compose, overrides, backend):
     cfg = compose("task=explore", "explorer=sensemap", *overrides)
     settings = DeploySettings.from_cfg(cfg.predictor, workers=int(cfg.task.workers))
     assert (settings.backend, settings.precision, settings.workers) == (backend, "auto", 2)
 
 
-def test_explore_workers_load_the_deployed_predictor(trained):
+@pytest.mark.parametrize("backend", ["onnxruntime", "openvino"])
+def test_explore_workers_load_the_deployed_predictor(trained, backend):
     from sensemap_bench.tasks import explore
 
     path, _ = trained
-    explore._init_worker({}, None, None, {"checkpoint": str(path), "model_cfg": CFG}, None, DeploySettings(backend="onnxruntime"))
+    explore._init_worker({}, None, None, {"checkpoint": str(path), "model_cfg": CFG}, None,
+                         DeploySettings(backend=backend, precision="fp32"))
     try:
-        assert explore._STATE["predictor"].runtime.label == "onnxruntime.fp32"
+        assert explore._STATE["predictor"].runtime.label == f"{backend}.fp32"
     finally:
         explore._STATE.clear()
 
 
-def test_evaluate_task_runs_the_deployed_form(trained):
+@pytest.mark.parametrize("backend", ["onnxruntime", "openvino"])
+def test_evaluate_task_runs_the_deployed_form(trained, backend):
     from omegaconf import OmegaConf
 
     from sensemap_bench.data.datamodule import SenseMapDataModule
@@ -239,9 +282,9 @@ def test_evaluate_task_runs_the_deployed_form(trained):
     state = torch.load(path, map_location="cpu", weights_only=False)["state_dict"]
     model.load_state_dict({k[len("model."):]: v for k, v in state.items() if k.startswith("model.")})
     model.eval()
-    cfg = OmegaConf.create({"predictor": {"backend": "onnxruntime", "precision": "fp32", "threads": 1}})
+    cfg = OmegaConf.create({"predictor": {"backend": backend, "precision": "fp32", "threads": 1}})
     wrapped, tags = deployed_model(model, SenseMapDataModule(data, batch_size=2), cfg)
-    assert tags == {"predictor_backend": "onnxruntime", "predictor_precision": "fp32", "predictor_threads": 1}
+    assert tags == {"predictor_backend": backend, "predictor_precision": "fp32", "predictor_threads": 1}
     x = torch.from_numpy(room_batch(2, seed=3)[0])
     with torch.inference_mode():
         assert torch.allclose(wrapped(x), model(x), atol=1e-4)
