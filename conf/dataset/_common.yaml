@@ -30,5 +30,9 @@ frame_px: 0
 # a re-plan (paper preset: 23,049 crops in ~17 minutes on two cores).
 episode:
   step_m: 0.75
+  # the builder's rules before issue 19 (episode/default.yaml says what the explorer episodes use):
+  # at EpisodeSettings' defaults, so the dataset ids and bytes stay what they were
+  ban_expire_steps: null
+  exact_collision: false
 # Processes simulating maps (not part of the dataset's identity).
 workers: 2

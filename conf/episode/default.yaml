@@ -9,6 +9,13 @@ linear_speed_mps: ${world.robot.linear_speed_mps}
 angular_speed_rps: ${world.robot.angular_speed_rps}
 inflation_margin_px: 1.0
 ban_radius_px: 3.0
+# a banned waypoint gets another try after this many steps, and every ban is lifted once before the
+# episode would end with no reachable frontier; a second failure there is for good (null: bans are
+# for good; the dataset builder's rule, dataset/_common.yaml)
+ban_expire_steps: 100
+# exact disk-on-true-map collision test (false: the clearance bound, up to 0.71 px too strict, which
+# the dataset builder keeps, dataset/_common.yaml)
+exact_collision: true
 curve_dt_s: 10.0
 # stop once coverage reaches this (null: until no frontier is left or a limit is hit)
 coverage_target: null

@@ -11,7 +11,8 @@ Loop, from a start pose until no reachable frontier is left or a limit is hit:
    from the :class:`MotionModel`), checked for collision on the *true* map, and scans again.
 
 Never an endless loop: a waypoint the robot cannot make progress towards (a collision, or standing on
-it without clearing it) is banned with a small disk around it and recorded in ``dropped_targets``;
+it without clearing it) is banned with a small disk around it and recorded in ``dropped_targets``
+(for good, or with ``ban_expire_steps`` for that many steps and one more try before the episode ends);
 clusters with no reachable cell are skipped (counted in ``unreachable_clusters``); and simulated time
 and step count are capped.
 
@@ -58,6 +59,13 @@ class EpisodeSettings:
     #: straight moves between cell centres never bring the true disk onto an obstacle cell centre.
     inflation_margin_px: float = 1.0
     ban_radius_px: float = 3.0
+    #: collision test of the robot's disk on the true map: exact (True) or the clearance bound that
+    #: can report a collision where the disk fits (``Robot.exact``; False: the dataset builder's rule)
+    exact_collision: bool = False
+    #: a ban is lifted after this many steps, and all of them before the episode would end with no
+    #: reachable frontier; a cell that fails again after its ban was lifted stays banned
+    #: (None: every ban is for good, the dataset builder's rule)
+    ban_expire_steps: int | None = None
     curve_dt_s: float = 10.0
     #: stop once ρ reaches this (None: explore until no frontier is left or a limit is hit)
     coverage_target: float | None = None
@@ -65,6 +73,8 @@ class EpisodeSettings:
     def __post_init__(self):
         if self.step_m <= 0 or self.max_time_s <= 0 or self.max_steps <= 0 or self.curve_dt_s <= 0:
             raise ValueError(f"EpisodeSettings: step_m, max_time_s, max_steps, curve_dt_s must be > 0, got {self}")
+        if self.ban_expire_steps is not None and self.ban_expire_steps < 1:
+            raise ValueError(f"task.episode.ban_expire_steps: expected an integer >= 1 or null, got {self.ban_expire_steps}")
         if self.coverage_target is not None and not 0.0 < self.coverage_target <= 1.0:
             raise ValueError(f"task.episode.coverage_target: expected in (0, 1] or null, got {self.coverage_target}")
 
@@ -226,7 +236,7 @@ def run_episode(
     grid = world.grid
     mpp = float(world.meters_per_pixel)
     radius = float(world.robot_radius_px)
-    robot = Robot(radius)
+    robot = Robot(radius, exact=settings.exact_collision)
     if getattr(world, "clearance", None) is not None:
         robot.use_clearance(grid, world.clearance)
     if not robot.is_free(grid, start.x, start.y):
@@ -238,9 +248,8 @@ def run_episode(
 
     obs = new_observation_map(grid.shape)
     explorer.reset(grid.shape, mpp, radius, settings.inflation_margin_px)
-    banned = np.zeros(grid.shape, bool)
-    ban_disk = disk_kernel(settings.ban_radius_px).astype(bool)
-    dropped: list[tuple[int, int]] = []
+    bans = _Bans(grid.shape, settings.ban_radius_px, settings.ban_expire_steps)
+    dropped = bans.cells
     t_scan = 0.0
 
     seen = Bounds(0, 0, 0, 0)  # box of every scan patch so far: obs is unknown outside it
@@ -258,12 +267,7 @@ def run_episode(
         return float(np.count_nonzero((obs[sl] == FREE) & region[sl])) / max(n_region, 1)
 
     def ban(cell: tuple[int, int]) -> None:
-        h = ban_disk.shape[0] // 2
-        r, c = cell
-        r0, r1 = max(r - h, 0), min(r + h + 1, grid.shape[0])
-        c0, c1 = max(c - h, 0), min(c + h + 1, grid.shape[1])
-        banned[r0:r1, c0:c1] |= ban_disk[r0 - (r - h) : r1 - (r - h), c0 - (c - h) : c1 - (c - h)]
-        dropped.append(cell)
+        bans.add(cell, step)
 
     pose = start
     step = 0
@@ -298,7 +302,10 @@ def run_episode(
             stop = "coverage_target"
             break
         if target is None:
-            outcome = explorer.plan(pose, banned)
+            bans.expire_at(step)
+            outcome = explorer.plan(pose, bans.mask)
+            if outcome.target is None and outcome.n_clusters and bans.lift():
+                continue  # what failed once gets one more try before the episode ends on it
             if outcome.target is None:
                 stop = "no_frontier" if outcome.n_clusters == 0 else "no_reachable_frontier"
                 break
@@ -345,7 +352,7 @@ def run_episode(
         computes.append(compute_so_far())
 
     left = stop.startswith("no_") and explorer.planning_map() is not obs and _observed_frontier_left(
-        obs, pose, step, banned, explorer, mpp, radius, settings.inflation_margin_px)
+        obs, pose, step, bans.mask, explorer, mpp, radius, settings.inflation_margin_px)
     st = explorer.stats
     recon = explorer.reconstruction()
     ra = ra_eq12(recon, grid == 0)
@@ -371,6 +378,66 @@ def run_episode(
         region_m2=n_region * mpp * mpp, observed_frontiers_left=bool(left), horizon_s=settings.max_time_s,
         extra=dict(st.extra),
     )
+
+
+class _Bans:
+    """Waypoints the robot could not make progress towards, each banned with a disk around it.
+
+    ``expire`` None: every ban is for good. Else a ban is lifted ``expire`` steps after it was made,
+    or by ``lift`` (before the episode would end with no reachable frontier): a collision on the way
+    or a frontier not cleared from one spot does not mean the place is out of reach once the map
+    around it has changed; a failure inside a lifted ban's disk is for good, so no place is tried
+    more than twice.
+    """
+
+    def __init__(self, shape: tuple[int, int], radius_px: float, expire: int | None):
+        self.disk = disk_kernel(radius_px).astype(bool)
+        self.expire = expire
+        self.mask = np.zeros(shape, bool)
+        self.permanent = np.zeros(shape, bool)
+        self.lifted = np.zeros(shape, bool)
+        self.temporary: list[tuple[tuple[int, int], int]] = []  # (cell, step), oldest first
+        self.cells: list[tuple[int, int]] = []
+
+    def _stamp(self, m: np.ndarray, cell: tuple[int, int]) -> None:
+        h = self.disk.shape[0] // 2
+        r, c = cell
+        r0, r1 = max(r - h, 0), min(r + h + 1, m.shape[0])
+        c0, c1 = max(c - h, 0), min(c + h + 1, m.shape[1])
+        m[r0:r1, c0:c1] |= self.disk[r0 - (r - h) : r1 - (r - h), c0 - (c - h) : c1 - (c - h)]
+
+    def add(self, cell: tuple[int, int], step: int) -> None:
+        self.cells.append(cell)
+        self._stamp(self.mask, cell)
+        if self.expire is None or self.lifted[cell]:
+            self._stamp(self.permanent, cell)
+        else:
+            self.temporary.append((cell, step))
+
+    def _release(self, n: int) -> None:
+        for cell, _ in self.temporary[:n]:
+            self._stamp(self.lifted, cell)
+        self.temporary = self.temporary[n:]
+        self.mask[:] = self.permanent
+        for cell, _ in self.temporary:
+            self._stamp(self.mask, cell)
+
+    def expire_at(self, step: int) -> None:
+        """Lift the bans made ``expire`` or more steps before ``step``."""
+        if self.expire is None:
+            return
+        n = 0
+        while n < len(self.temporary) and step - self.temporary[n][1] >= self.expire:
+            n += 1
+        if n:
+            self._release(n)
+
+    def lift(self) -> bool:
+        """Lift every ban that is not for good; whether there was one."""
+        if not self.temporary:
+            return False
+        self._release(len(self.temporary))
+        return True
 
 
 def _observed_frontier_left(obs: np.ndarray, pose: Pose, step: int, banned: np.ndarray,

@@ -79,7 +79,10 @@ class FrontierExplorerBase:
     default so the dataset builder's policy keeps its bytes; the explorer configs turn it on);
     ``commit_to_target``: keep driving to a waypoint until it is reached or its path is blocked, as
     the paper's Alg. 2 does ("while G is available and P ≠ G"), instead of giving it up as soon as a
-    scan or prediction makes it stop being a frontier cell.
+    scan or prediction makes it stop being a frontier cell; ``keep_target_m``: a waypoint stays a
+    target while an uncertain cell of the planning map lies within this distance of it (a square
+    window; 0: its 3×3 neighbourhood, i.e. while it is a frontier cell), so a robot that comes near
+    enough to see past it does not give it up for a fragment in another direction.
     """
 
     name = "base"
@@ -94,9 +97,9 @@ class FrontierExplorerBase:
 
     def __init__(self, min_cluster_m: float = 0.25, goal_tolerance_m: float = 0.1,
                  frontier_connectivity: int = 8, distance: str = "path", smooth_paths: bool = False,
-                 commit_to_target: bool = False):
-        if min_cluster_m < 0 or goal_tolerance_m < 0:
-            raise ValueError(f"{type(self).__name__}: min_cluster_m and goal_tolerance_m must be >= 0")
+                 commit_to_target: bool = False, keep_target_m: float = 0.0):
+        if min_cluster_m < 0 or goal_tolerance_m < 0 or keep_target_m < 0:
+            raise ValueError(f"{type(self).__name__}: min_cluster_m, goal_tolerance_m and keep_target_m must be >= 0")
         if distance not in self.DISTANCES:
             raise ValueError(f"explorer.distance: expected one of {self.DISTANCES}, got {distance!r}")
         self.distance = distance
@@ -105,6 +108,7 @@ class FrontierExplorerBase:
         self.frontier_connectivity = int(frontier_connectivity)
         self.smooth_paths = bool(smooth_paths)
         self.commit_to_target = bool(commit_to_target)
+        self.keep_target_m = float(keep_target_m)
         self.stats = ExplorerStats()
         self.shape: tuple[int, int] = (0, 0)
         self.mpp = 0.05
@@ -269,17 +273,18 @@ class FrontierExplorerBase:
         return PlanOutcome(target, clusters.n, n_unreach, dt)
 
     def target_valid(self, target: Target, pose: Pose, remaining: np.ndarray) -> bool:
-        """A waypoint stays valid while it is still a frontier cell of the planning map (not asked with
-        ``commit_to_target``) and the rest of its path is still passable (new scans or predictions can
-        close it)."""
+        """A waypoint stays valid while it is still a frontier cell of the planning map (an uncertain
+        cell within ``keep_target_m`` of it; not asked with ``commit_to_target``) and the rest of its
+        path is still passable (new scans or predictions can close it)."""
         t0 = time.perf_counter()
         v = self.view()
         r, c = target.cell[0] - v.r0, target.cell[1] - v.c0
         free, uncertain, _ = self.classes()
         ok = 0 <= r < free.shape[0] and 0 <= c < free.shape[1] and bool(free[r, c])
         if ok and not self.commit_to_target:
-            r0, r1 = max(r - 1, 0), min(r + 2, free.shape[0])
-            c0, c1 = max(c - 1, 0), min(c + 2, free.shape[1])
+            h = max(1, round(self.keep_target_m / self.mpp))
+            r0, r1 = max(r - h, 0), min(r + h + 1, free.shape[0])
+            c0, c1 = max(c - h, 0), min(c + h + 1, free.shape[1])
             ok = bool(uncertain[r0:r1, c0:c1].any())
         if ok and len(remaining):
             passable = self.passable(pose)

@@ -30,7 +30,7 @@ class SafeSenseMapExplorer(SenseMapExplorer):
         self.classic = FrontierExplorerBase(
             min_cluster_m=self.min_cluster_m, goal_tolerance_m=self.goal_tolerance_m,
             frontier_connectivity=self.frontier_connectivity, smooth_paths=self.smooth_paths,
-            commit_to_target=self.commit_to_target)
+            commit_to_target=self.commit_to_target, keep_target_m=self.keep_target_m)
         self._from_classic: Target | None = None
 
     def reset(self, shape, meters_per_pixel, robot_radius_px, margin_px: float = 1.0) -> None:

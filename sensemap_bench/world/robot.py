@@ -17,12 +17,17 @@ def clearance_map(grid: np.ndarray) -> np.ndarray:
 
 class Robot:
     """A disk of ``radius_px``. A position is free when no obstacle cell centre lies within the radius
-    (and the position is on the map); a segment is free when every point along it is."""
+    (and the position is on the map); a segment is free when every point along it is. Without
+    ``exact`` the test is a bound that can call a position up to 0.71 px clear of the radius blocked."""
 
-    def __init__(self, radius_px: float):
+    def __init__(self, radius_px: float, exact: bool = False):
         if radius_px < 0:
             raise ValueError(f"Robot.radius_px: expected >= 0, got {radius_px}")
         self.radius_px = float(radius_px)
+        #: False: a point is free when its cell centre's clearance minus its offset from that centre
+        #: exceeds the radius (a bound, up to 0.71 px too strict); True: where that bound fails, the
+        #: distance to the obstacle cell centres around it decides, as the class docstring says
+        self.exact = bool(exact)
         self._cache_key: int | None = None
         self._clearance: np.ndarray | None = None
 
@@ -52,8 +57,27 @@ class Robot:
         clear = self.clearance(grid)
         # Cell-centre clearance minus the offset of the point from its cell centre bounds the true one.
         off = np.hypot(xy[inside, 0] - (c[inside] + 0.5), xy[inside, 1] - (r[inside] + 0.5))
-        out[inside] = (grid[r[inside], c[inside]] == GRID_FREE) & (clear[r[inside], c[inside]] - off > self.radius_px)
+        ri, ci = r[inside], c[inside]
+        free, room = grid[ri, ci] == GRID_FREE, clear[ri, ci]
+        ok = free & (room - off > self.radius_px)
+        if self.exact:
+            # clearance + offset bounds the true distance from above: only the points between the
+            # bounds need the obstacle cells around them
+            maybe = np.flatnonzero(free & ~ok & (room + off > self.radius_px))
+            if len(maybe):
+                ok[maybe] = self._exact_free(grid, xy[inside][maybe], ri[maybe], ci[maybe])
+        out[inside] = ok
         return out
+
+    def _exact_free(self, grid: np.ndarray, xy: np.ndarray, r: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """Whether no obstacle cell centre lies within the radius of each point (the cells around it)."""
+        k = int(np.ceil(self.radius_px)) + 1
+        d = np.arange(-k, k + 1)
+        rr = np.clip(r[:, None, None] + d[None, :, None], 0, grid.shape[0] - 1)
+        cc = np.clip(c[:, None, None] + d[None, None, :], 0, grid.shape[1] - 1)
+        dist2 = (rr + 0.5 - xy[:, 1, None, None]) ** 2 + (cc + 0.5 - xy[:, 0, None, None]) ** 2
+        hit = (grid[rr, cc] != GRID_FREE) & (dist2 <= self.radius_px ** 2)
+        return ~hit.reshape(len(xy), -1).any(axis=1)
 
     def segment_free(self, grid: np.ndarray, p0: tuple[float, float] | Pose, p1: tuple[float, float] | Pose,
                      step_px: float = 0.5) -> bool:
