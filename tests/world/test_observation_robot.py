@@ -67,3 +67,17 @@ def test_renders_write_pngs(tmp_path):
         assert img is not None and img.size > 0
     crop = cv2.imread(str(files[-1]))
     assert crop.shape[:2] == (128, 128 + 4 + 128)
+
+
+def test_exact_robot_test_frees_a_disk_that_fits_where_the_bound_does_not():
+    rng = np.random.default_rng(0)
+    grid = (rng.random((40, 40)) < 0.08).astype(np.uint8)
+    xy = rng.uniform(4, 36, (4000, 2))
+    ys, xs = np.nonzero(grid)
+    dist = np.sqrt((xy[:, 0, None] - xs - 0.5) ** 2 + (xy[:, 1, None] - ys - 0.5) ** 2).min(axis=1)
+    truth = (grid[xy[:, 1].astype(int), xy[:, 0].astype(int)] == 0) & (dist > 3.2)
+    exact = Robot(3.2, exact=True).free_points(grid, xy)
+    bound = Robot(3.2).free_points(grid, xy)
+    np.testing.assert_array_equal(exact, truth)  # no obstacle cell centre within the radius, exactly
+    assert not (bound & ~truth).any()  # the bound never frees a colliding disk ...
+    assert (truth & ~bound).sum() > 50  # ... but blocks many that fit
