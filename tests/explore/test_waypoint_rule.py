@@ -29,3 +29,25 @@ def test_a_target_seen_before_arrival(commit):
     obs[18:23, 15:17] = 1.0  # a wall across the path ends the target under both rules
     ex.observe(obs, pose, 2)
     assert not ex.target_valid(target, pose, target.path.cells)
+
+
+def test_keep_target_m_keeps_a_waypoint_while_unknown_cells_are_near_it():
+    obs = np.full((40, 80), UNKNOWN, np.float32)
+    obs[9:31, 4:70] = 1.0
+    obs[10:30, 5:30] = 0.0  # seen free up to column 30, unknown beyond
+    obs[10:30, 30:69] = UNKNOWN
+    ex = FrontierExplorerBase(smooth_paths=True, keep_target_m=0.5)  # 10 cells at 0.05 m/px
+    ex.reset(obs.shape, 0.05, 2.0)
+    pose = Pose(8.5, 20.5)
+    ex.observe(obs, pose, 0)
+    target = ex.plan(pose).target
+    assert target is not None and target.cell[1] == 29
+    obs[10:30, 30:36] = 0.0  # seen 6 cells past it: no frontier, but unknown 7 cells away
+    ex.observe(obs, pose, 1)
+    assert ex.target_valid(target, pose, target.path.cells)
+    ex.keep_target_m = 0.0  # the default: only its 3x3 neighbourhood counts
+    assert not ex.target_valid(target, pose, target.path.cells)
+    ex.keep_target_m = 0.5
+    obs[10:30, 36:45] = 0.0  # nothing unknown within 10 cells any more
+    ex.observe(obs, pose, 2)
+    assert not ex.target_valid(target, pose, target.path.cells)
