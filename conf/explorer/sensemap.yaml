@@ -6,6 +6,9 @@ name: sensemap
 _target_: sensemap_bench.explore.sensemap_explorer.SenseMapExplorer
 # drive the any-angle shortcut of each grid path, not its cell-centre staircase (explore/smoothing.py)
 smooth_paths: true
+# keep a waypoint while an uncertain cell of M_PROB lies within this many metres of it (0: while it
+# is a frontier cell); the rule and its measured effect: explorer/frontier.yaml
+keep_target_m: 0.0
 # Eq. 6 fusion weight of a new prediction
 alpha: 0.25
 # free below tau, obstacle above nu, uncertain between
