@@ -4,6 +4,7 @@ live tensor storage (a CPU stand-in for the CUDA allocator's ``max_memory_alloca
 
 from __future__ import annotations
 
+import warnings
 import weakref
 
 import torch
@@ -32,7 +33,13 @@ def step_flops(module, batch) -> float:
             loss.backward()
             real_in = y.detach().requires_grad_(True)
             real_logits, _ = module.discriminator(real_in)
-            (grad,) = torch.autograd.grad(real_logits.sum(), real_in, create_graph=True)
+            # R1's gradient by backward(inputs=...): FlopCounterMode's module hooks refuse autograd.grad
+            # of a leaf ("A leaf node was passed to _will_engine_execute_node"); same FLOPs, and
+            # create_graph on an input only (the warning about parameter cycles does not apply)
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message="Using backward\\(\\) with create_graph=True")
+                real_logits.sum().backward(create_graph=True, inputs=[real_in])
+            grad = real_in.grad
             fake_d, _ = module.discriminator(pred.detach())
             (real_logits.mean() + grad.pow(2).mean() + fake_d.mean()).backward()
         else:
