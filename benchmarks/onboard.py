@@ -85,10 +85,12 @@ def stored_demo_run(model: str):
     try:
         from mlflow.tracking import MlflowClient
 
+        from sensemap_bench.config import project_root
         from sensemap_bench.tracking.store import resolve_tracking_uri
         from sensemap_bench.train.checkpoints import load_model_weights
 
-        client = MlflowClient(tracking_uri=resolve_tracking_uri(None, ROOT))
+        # the project's store, where make demo writes ($SENSEMAP_ROOT when set, as for every task)
+        client = MlflowClient(tracking_uri=resolve_tracking_uri(None, project_root()))
         exps = [e.experiment_id for e in client.search_experiments()]
         runs = client.search_runs(exps, f"tags.task = 'train' and tags.model = '{model}' and tags.scale = 'demo' "
                                   "and attributes.status = 'FINISHED'", order_by=["attributes.start_time DESC"],
