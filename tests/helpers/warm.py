@@ -14,6 +14,7 @@ forking it is safe. ``SENSEMAP_TEST_COLD=1`` starts every app cold instead.
 from __future__ import annotations
 
 import atexit
+import contextlib
 import io
 import os
 import signal
@@ -117,10 +118,10 @@ def serve(name: str, authkey: bytes) -> None:
                 if pid == 0:
                     conn.close()
                     _child(req)
-                try:
-                    os.setpgid(pid, pid)  # set on both sides: no signal can reach it before
-                except OSError:
-                    pass
+                # set on both sides, so no signal reaches the group before it exists; the child's own
+                # call may win the race (then this one fails with EACCES/ESRCH, and the group is set)
+                with contextlib.suppress(OSError):
+                    os.setpgid(pid, pid)
                 conn.send(pid)
                 _, status = os.waitpid(pid, 0)
                 conn.send(os.waitstatus_to_exitcode(status))
