@@ -36,15 +36,16 @@ binarize_at: 0.5
 # side of the robot-centred crop fed to the model, map pixels; null = 2L = 2 * world.crop_half_px
 crop_px: null
 predictor:
-  # the trained model: an MLflow run id or a checkpoint path; both null = the newest finished train
+  # the trained model (set at the top, conf/predictor: predictor.run_id / .checkpoint / .oracle): an MLflow
+  # run id or a checkpoint path; both null = the newest finished train
   # run of model_name with this run's scale (or `scale`, when set), loss `loss` and the input side
   # this config's dataset trains at. A model of another scale, loss or size is an error, never resized.
-  run_id: null
-  checkpoint: null
+  run_id: ${predictor.run_id}
+  checkpoint: ${predictor.checkpoint}
   model_name: sensemapnet
   scale: null
   # Table 6 explores with the scale comparison's models, trained with the hybrid loss (paper Sec. 5.3,
   # source line 378)
   loss: mix
   # true: the ground truth as the model (perfect predictor; an upper bound)
-  oracle: false
+  oracle: ${predictor.oracle}

@@ -1,6 +1,16 @@
 # How a trained model runs for the explorer (task=explore) and task=evaluate; the deployed form is what
 # both time (sensemap_bench/models/deploy.py). `predictor=onnxruntime` or `predictor.backend=onnxruntime`
 # (likewise openvino).
+#
+# Which trained model the SenseMap explorers plan with (explorer.predictor reads these three): here, at
+# the top, so that one sweep over explorers can set them, `-m explorer=frontier,sensemap,sensemap_safe
+# predictor.oracle=true` (Hydra composes a multirun's first config with the default explorer, frontier,
+# which has no predictor node; frontier ignores them). `explorer.predictor.<key>=` still works for one run.
+# an MLflow training run id, or a checkpoint file; both null = the newest fitting training run
+run_id: null
+checkpoint: null
+# true: the ground truth as the model (perfect predictor; an upper bound)
+oracle: false
 backend: torch
 # auto | fp32 | bf16 (torch, openvino) | int8 (onnxruntime: static QDQ; openvino: NNCF; both calibrated
 # on training crops); auto: bf16 on torch/openvino where hardware.fast_bf16() says it pays, else fp32

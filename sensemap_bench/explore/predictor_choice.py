@@ -122,7 +122,7 @@ def resolve_predictor_source(explorer_cfg: DictConfig, tracking_uri: str, scale:
                                    max_results=LOOKUP_DEPTH)
         if not found:
             raise ValueError(f"explorer.predictor: no finished train run of model {model!r} in {tracking_uri}; "
-                             "train one or set explorer.predictor.run_id / .checkpoint")
+                             "train one or set predictor.run_id / .checkpoint")
         runs = [r for r in found if not fit_problems(train_run_facts(r), want)]
         if not runs:
             newest = found[0]
@@ -132,7 +132,7 @@ def resolve_predictor_source(explorer_cfg: DictConfig, tracking_uri: str, scale:
                 f"({_describe({k: v for k, v in want.items() if k != 'model'})}); newest found: run "
                 f"{newest.info.run_id} ({_describe(facts)}): {'; '.join(fit_problems(facts, want))}; train one "
                 f"(task=train experiment={want['scale']} model={model} loss={want['loss']}) or set "
-                "explorer.predictor.run_id / .checkpoint")
+                "predictor.run_id / .checkpoint")
     chosen = runs[0]
     facts = train_run_facts(chosen)
     return PredictorChoice({"run_id": chosen.info.run_id}, {

@@ -111,7 +111,7 @@ def build_explorer(explorer_cfg: DictConfig | dict, ws: WorldSettings, predictor
 
             predictor = GroundTruthPredictor(grid)
         if predictor is None:
-            raise ValueError("explorer.predictor: no predictor loaded (set explorer.predictor.run_id or .checkpoint)")
+            raise ValueError("explorer.predictor: no predictor loaded (set predictor.run_id or .checkpoint, or predictor.oracle=true)")
         cfg["predictor"] = predictor
         if cfg.get("crop_px") is None:
             cfg["crop_px"] = 2 * ws.crop_half_px

@@ -48,13 +48,25 @@ def test_explore_task_logs_rows_curves_pngs_and_oracle_beats_frontier(compose, t
     pngs = sorted(p.name for p in (tmp_path / "dl" / "explore" / "maps").iterdir())
     assert len(pngs) == 1 and pngs[0].startswith("000_")
 
-    oracle, _, run_s = run(compose, tmp_path, monkeypatch, "explorer=sensemap", "explorer.predictor.oracle=true")
+    oracle, _, run_s = run(compose, tmp_path, monkeypatch, "explorer=sensemap", "predictor.oracle=true")
     assert run_s.data.tags["explorer"] == "sensemap"
     assert run_s.data.tags["rho_map"] == "observation" and run_s.data.tags["ra_map"].startswith("reconstruction")
     assert run_s.data.tags["explorer_observed_override"] == "True" and run_s.data.tags["explorer_distance"] == "path"
     # the same maps and starts; the perfect predictor explores sooner and reconstructs the free space
     assert oracle["exploration_time_s_mean"] < base["exploration_time_s_mean"]
     assert oracle["ra_mean"] >= 0.99 and oracle["predictions_mean"] > 0
+
+
+def test_which_model_predicts_is_a_top_level_key_that_a_sweep_over_explorers_can_set(compose):
+    # Hydra composes a multirun's first config with the default explorer (frontier, no predictor node):
+    # `-m explorer=frontier,sensemap predictor.oracle=true` must compose there and reach each SenseMap job
+    assert "predictor" not in compose("task=explore", "predictor.oracle=true").explorer
+    for explorer in ("sensemap", "sensemap_safe", "sensemap_large"):
+        cfg = compose("task=explore", f"explorer={explorer}", "predictor.oracle=true", "predictor.run_id=abc")
+        assert (cfg.explorer.predictor.oracle, cfg.explorer.predictor.run_id) == (True, "abc")
+    # one run may still set the explorer's own key
+    cfg = compose("task=explore", "explorer=sensemap", "explorer.predictor.checkpoint=/m.ckpt")
+    assert cfg.explorer.predictor.checkpoint == "/m.ckpt" and cfg.explorer.predictor.oracle is False
 
 
 def test_predictor_lookup_takes_the_newest_run_of_this_scale_loss_and_input_size(store, tmp_path):
