@@ -11,6 +11,10 @@ SERVER_DIR ?= $(CURDIR)/.mlflow-server
 PG_PORT ?= 5433
 SERVER_OPTS ?=
 export MLFLOW_DISABLE_TELEMETRY := true
+# Bytecode caches on, whatever the shell says: with PYTHONDONTWRITEBYTECODE set (some images do), every
+# pytest worker re-rewrites all test modules' asserts and every app process recompiles the package (measured:
+# collection 38 s -> 28 s on a 2-core machine)
+export PYTHONDONTWRITEBYTECODE :=
 
 .PHONY: install deps lint test test-fast demo report readme-figures ui server bench clean
 

@@ -35,6 +35,9 @@ if THREADS is not None:
 
 
 def pytest_configure(config):
+    from tests.helpers import yaml_cache
+
+    yaml_cache.install()
     if THREADS is not None:
         import torch
 

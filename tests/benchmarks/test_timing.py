@@ -65,6 +65,7 @@ def fail() -> None:
     raise KeyError("broken job")
 
 
+@pytest.mark.slow
 def test_in_fresh_process_reports_the_jobs_own_peak_memory():
     n, mem = in_fresh_process(allocate_and_touch, 200)
     assert n == 200 * 2**20 // 8

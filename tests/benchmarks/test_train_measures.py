@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from sensemap_bench.tasks.train import build_module
@@ -20,11 +21,13 @@ def _flops(monkeypatch, compose, model: str, extra: list[str]) -> float:
     return step_flops(module, (x, y))
 
 
+@pytest.mark.slow
 def test_lama_step_with_r1_is_counted(monkeypatch, compose):
     # autograd.grad of a leaf under FlopCounterMode raised here; the R1 double backward must count
     assert _flops(monkeypatch, compose, "lama_fourier", LAMA_SMALL) > 0
 
 
+@pytest.mark.slow
 def test_supervised_step_counts_more_with_the_feature_loss(monkeypatch, compose):
     mse = _flops(monkeypatch, compose, "unet", ["loss=mse"])
     mix = _flops(monkeypatch, compose, "unet", ["loss=mix"])

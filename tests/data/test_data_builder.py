@@ -40,6 +40,7 @@ def built(tmp_path_factory):
     return cfg, builder.build_dataset(cfg, progress=False)
 
 
+@pytest.mark.slow
 def test_build_layout_and_no_map_leak(built):
     cfg, report = built
     assert report.built and report.samples == 24 and report.path == identity.dataset_dir(cfg)
@@ -56,6 +57,7 @@ def test_build_layout_and_no_map_leak(built):
     assert not list(report.path.parent.glob(".*.partial"))
 
 
+@pytest.mark.slow
 def test_rebuild_is_byte_identical_with_other_worker_count(built, tmp_path):
     _cfg, report = built
     again = builder.build_dataset(tiny_cfg(tmp_path, "dataset.workers=1"), progress=False)
@@ -107,6 +109,7 @@ def test_resume_after_crash(built, tmp_path, monkeypatch):
     assert not partial.exists()
 
 
+@pytest.mark.slow
 def test_identity_ignores_workers_and_loader_and_is_portable(tmp_path):
     base = identity.dataset_id(tiny_cfg(tmp_path))
     assert identity.dataset_id(tiny_cfg(tmp_path, "dataset.workers=1", "datamodule.resize=16")) == base
@@ -127,6 +130,7 @@ def test_frame_option_draws_the_obstacle_frame(tmp_path):
             assert (obs[border][:, 2] == 255).all()
 
 
+@pytest.mark.slow
 def test_fallback_when_real_plans_are_absent(tmp_path):
     base = NO_SOURCE
     cfg = tiny_cfg(tmp_path, "dataset=kth_houseexpo", f"paths.shared_data={tmp_path / 'absent'}",
@@ -152,6 +156,7 @@ def test_existing_folder_dataset(tiny_dataset, tmp_path):
         builder.build_dataset(missing, progress=False)
 
 
+@pytest.mark.slow
 @pytest.mark.realdata
 def test_real_kth_and_houseexpo_plans(tmp_path):
     cfg = tiny_cfg(tmp_path, "dataset=kth_houseexpo", f"paths.shared_data={SHARED_DATA}", "dataset.samples=8",
@@ -188,6 +193,7 @@ def test_interleaved_sources_each_keep_the_split_ratio(tmp_path):
     assert sorted(w.map_id.split("-")[0] for w in worlds) == ["apartment", "apartment", "office", "office"]
 
 
+@pytest.mark.slow
 def test_runs_are_tagged_with_the_dataset_they_resolve_to(tmp_path, tiny_dataset):
     absent = tiny_cfg(tmp_path, "dataset=kth_houseexpo", f"paths.shared_data={tmp_path / 'absent'}", base=NO_SOURCE)
     tags = identity.dataset_tags(absent)
@@ -204,6 +210,7 @@ def test_runs_are_tagged_with_the_dataset_they_resolve_to(tmp_path, tiny_dataset
                                              "dataset_fallback": "false"}
 
 
+@pytest.mark.slow
 def test_input_side_is_the_loaders_resize_else_the_crop(tmp_path, tiny_dataset):
     assert identity.input_px_of(tiny_cfg(tmp_path)) == 32
     assert identity.input_px_of(tiny_cfg(tmp_path, "datamodule.resize=16")) == 16
@@ -223,6 +230,7 @@ def test_paper_preset_composes_a_kth_only_dataset(tmp_path):
                                         base=[])).startswith("procedural-")  # no plans here: the fallback
 
 
+@pytest.mark.slow
 @pytest.mark.realdata
 def test_paper_preset_explores_kth_test_maps(compose):
     """Table 6's maps come from KTH's test split under experiment=paper."""

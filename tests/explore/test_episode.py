@@ -33,6 +33,7 @@ def test_single_room_explored_and_stops():
     assert res.ra == 1.0 and res.ra_recall == pytest.approx(res.coverage)
 
 
+@pytest.mark.slow
 def test_perfect_predictor_beats_frontier_with_full_ra(office_world):
     start = Pose(20.5, 110.5, 0.0)
     settings = EpisodeSettings(step_m=0.2)

@@ -67,6 +67,7 @@ class Checked:
     lambda world: FrontierExplorer(),
     lambda world: SenseMapExplorer(GroundTruthPredictor(world.grid), crop_px=64, w_prob=10.0),
 ], ids=["frontier", "sensemap"])
+@pytest.mark.slow
 @pytest.mark.parametrize("tell_changed", [True, False], ids=["scan-box", "box-from-map"])
 def test_every_replan_matches_the_full_map_planner(office_world, make, tell_changed):
     ex = make(office_world)

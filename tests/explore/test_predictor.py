@@ -115,6 +115,7 @@ def fitted(tmp_path_factory, compose):
     return cfg, root / "ck" / "best.ckpt", module
 
 
+@pytest.mark.slow
 def test_checkpoint_of_a_real_fit_describes_itself_and_loads_through_the_explorer(fitted, tmp_path):
     from omegaconf import OmegaConf
 

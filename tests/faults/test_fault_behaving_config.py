@@ -29,6 +29,7 @@ REFUSED = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(REFUSED))
 def test_refused_before_any_run(case, store, monkeypatch, capsys):
     overrides, expected = REFUSED[case]
@@ -38,6 +39,7 @@ def test_refused_before_any_run(case, store, monkeypatch, capsys):
     assert statuses(store.uri) == []
 
 
+@pytest.mark.slow
 def test_evaluate_without_run_id(store, monkeypatch, capsys):
     res = app_in_process(["task=evaluate", "++pretrained=false"], store, monkeypatch, capsys)
     run_id = job_failed(res, "ConfigError", "run_id=??? (not given): expected the id of a task=train run (run_id=<id>)")

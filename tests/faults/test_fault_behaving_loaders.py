@@ -169,6 +169,7 @@ def task_of(args: list[str]) -> str:
     return next(a.split("=", 1)[1] for a in args if a.startswith("task="))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(CASES))
 def test_bad_input_through_the_app(case, store, tmp_path, monkeypatch, capsys):
     args, named, kind, message = CASES[case](tmp_path)

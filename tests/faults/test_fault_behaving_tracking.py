@@ -21,6 +21,7 @@ EXPLORE = ["task=explore", "task.maps=1", "task.starts=1", "task.workers=1", "ta
            "dataset.source.kinds=[apartment]"]
 
 
+@pytest.mark.slow
 def test_unsupported_tracking_uri(store, monkeypatch, capsys):
     res = app_in_process(["task=world_stats", "tracking.uri=foo://bar"], store, monkeypatch, capsys)
     assert res.code == 1, res.stderr
@@ -29,12 +30,14 @@ def test_unsupported_tracking_uri(store, monkeypatch, capsys):
     assert statuses(store.uri) == []  # nothing went to the default store either
 
 
+@pytest.mark.slow
 def test_evaluate_an_unknown_run(store, monkeypatch, capsys):
     res = app_in_process(["task=evaluate", "run_id=nope", "++pretrained=false"], store, monkeypatch, capsys)
     run_id = job_failed(res, "EvaluateError", f"run_id=nope: no such MLflow run at {store.uri} (Run with id=nope not")
     assert run_status(store.uri, run_id) == "FAILED" and statuses(store.uri) == ["FAILED"]
 
 
+@pytest.mark.slow
 def test_evaluate_a_training_run_that_left_no_checkpoint(store, monkeypatch, capsys):
     """A training run that failed before its first checkpoint: its config is there, no weights."""
     client = MlflowClient(store.uri)
@@ -58,6 +61,7 @@ NEEDS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(NEEDS))
 def test_missing_pretrained_weights(name, store, tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("TORCH_HOME", str(tmp_path / "torch"))
@@ -72,6 +76,7 @@ def test_missing_pretrained_weights(name, store, tmp_path, monkeypatch, capsys):
     assert run_status(store.uri, run_id) == "FAILED" and statuses(store.uri) == ["FAILED"]
 
 
+@pytest.mark.slow
 def test_corrupt_pretrained_weights(store, tmp_path, monkeypatch, capsys):
     folder = tmp_path / "torch" / "hub" / "checkpoints"
     folder.mkdir(parents=True)
@@ -88,6 +93,7 @@ def test_corrupt_pretrained_weights(store, tmp_path, monkeypatch, capsys):
     assert run_status(store.uri, run_id) == "FAILED" and statuses(store.uri) == ["FAILED"]
 
 
+@pytest.mark.slow
 def test_explore_with_a_checkpoint_that_does_not_exist(store, tmp_path, monkeypatch, capsys):
     missing = tmp_path / "no_such.ckpt"
     args = [*EXPLORE, "explorer=sensemap", f"explorer.predictor.checkpoint={missing}"]
@@ -96,6 +102,7 @@ def test_explore_with_a_checkpoint_that_does_not_exist(store, tmp_path, monkeypa
     assert run_status(store.uri, run_id) == "FAILED" and statuses(store.uri) == ["FAILED"]
 
 
+@pytest.mark.slow
 def test_explore_with_a_starts_file_without_its_header(store, tmp_path, monkeypatch, capsys):
     starts = tmp_path / "starts.csv"
     starts.write_text("map,x,y\nfoo,1,2\n")

@@ -27,6 +27,7 @@ def test_checkpoints_dir_follows_torch_home(empty_hub):
     assert backbones.weights_path("vgg16") == empty_hub / "vgg16-397923af.pth"
 
 
+@pytest.mark.slow
 def test_real_loading_path_reads_the_files(use_fake_hub):
     """pretrained=True loads the seed-123 files (not the seed-0 init) and never tries to download."""
     files = {n: torch.load(use_fake_hub / f, weights_only=True) for n, f in backbones.WEIGHT_FILES.items()}

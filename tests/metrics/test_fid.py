@@ -41,6 +41,7 @@ def fid():
     return FIDMetric(pretrained=False, seed=0)
 
 
+@pytest.mark.slow
 def test_identical_near_zero_damaged_worse(fid, maps):
     gt = maps["gt"][:3]  # few maps: each is resized to Inception's 299 px
     fid.reset()

@@ -52,13 +52,14 @@ def room_batch(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def train_and_export(root) -> None:
-    """A tiny SenseMapNet fitted for 80 Adam steps (Eq. 3 MSE), saved in the Lightning checkpoint
-    layout (``state_dict`` of ``model.*``), its fp32 ONNX export in the deploy cache, a dataset."""
+    """A tiny SenseMapNet fitted for 30 Adam steps (Eq. 3 MSE; enough for a map that is not constant:
+    prediction std ~0.3, 90 % of the pixels sure), saved in the Lightning checkpoint layout
+    (``state_dict`` of ``model.*``), its fp32 ONNX export in the deploy cache, a dataset."""
     torch.manual_seed(0)
     x, y = (torch.from_numpy(a) for a in room_batch(32, seed=1))
     model = build_model(CFG)
-    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
-    for step in range(80):
+    opt = torch.optim.Adam(model.parameters(), lr=1e-2)
+    for step in range(30):
         i = slice(8 * (step % 4), 8 * (step % 4) + 8)
         loss = torch.mean((torch.sigmoid(model(x[i])) - y[i]) ** 2)
         opt.zero_grad()
@@ -84,6 +85,7 @@ def probs(pred, x: np.ndarray) -> np.ndarray:
     return np.stack([pred(c) for c in x])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["onnxruntime", "openvino"])
 def test_torch_and_exported_backends_agree_on_a_trained_checkpoint(trained, backend):
     path, _ = trained
@@ -108,6 +110,7 @@ def quantise_ops(runtime) -> int:
     return sum(op.get_type_name() == "FakeQuantize" for op in ov.Core().read_model(str(runtime.path)).get_ops())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["onnxruntime", "openvino"])
 def test_int8_is_calibrated_on_training_crops_and_close_to_fp32(trained, backend):
     path, data = trained
@@ -127,6 +130,7 @@ def test_int8_is_calibrated_on_training_crops_and_close_to_fp32(trained, backend
         load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend=backend, precision="int8"))
 
 
+@pytest.mark.slow
 def test_openvino_compiles_for_the_chosen_threads_and_precision(trained):
     import openvino as ov
 
@@ -144,6 +148,7 @@ def test_openvino_compiles_for_the_chosen_threads_and_precision(trained):
     assert again.path == q.path and not list(q.path.parent.glob(".*"))  # cached; no scratch folder left
 
 
+@pytest.mark.slow
 def test_export_is_cached(trained):
     path, _ = trained
     a = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="onnxruntime"))
@@ -152,6 +157,7 @@ def test_export_is_cached(trained):
     assert b.runtime.path == a.runtime.path and b.runtime.path.stat().st_mtime_ns == stamp
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["onnxruntime", "openvino"])
 def test_deployed_model_evaluates_like_the_model(trained, backend):
     from sensemap_bench.train.evaluation import EvalSettings, evaluate_predictor
@@ -206,6 +212,7 @@ class NotExportable(MapPredictor):
         return self.conv(twice(x))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["onnxruntime", "openvino"])
 def test_model_that_does_not_export_is_a_clear_error(tmp_path, monkeypatch, backend):
     monkeypatch.setenv("SENSEMAP_CACHE", str(tmp_path))
@@ -257,6 +264,7 @@ def test_config_chooses_the_backend(compose, overrides, backend):
     assert (settings.backend, settings.precision, settings.workers) == (backend, "auto", 2)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["onnxruntime", "openvino"])
 def test_explore_workers_load_the_deployed_predictor(trained, backend):
     from sensemap_bench.tasks import explore
@@ -270,6 +278,7 @@ def test_explore_workers_load_the_deployed_predictor(trained, backend):
         explore._STATE.clear()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["onnxruntime", "openvino"])
 def test_evaluate_task_runs_the_deployed_form(trained, backend):
     from omegaconf import OmegaConf

@@ -19,6 +19,7 @@ BF16_MIN_CORR = 0.99
 ONNX_CASES = ["sensemapnet", "unet", "lama_fourier"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ONNX_CASES)
 def test_onnx_matches_pytorch(name, tmp_path):
     import onnx

@@ -117,6 +117,7 @@ def test_interval_helpers():
     assert claims.conclusive((0.1, 0.2), 0.0) is True and claims.conclusive((-0.1, 0.2), 0.0) is False
 
 
+@pytest.mark.slow
 def test_measured_latency_covers_the_four_models():
     lat = claims.measure_latency(32, repeats=1, warmup=0)
     assert set(lat.ms) == set(claims.LATENCY_MODELS) and all(v > 0 for v in lat.ms.values())

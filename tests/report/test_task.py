@@ -23,6 +23,7 @@ def artifact_files(client, run_id, path=None):
     return out
 
 
+@pytest.mark.slow
 def test_report_task_reports_every_study(store, tmp_path, monkeypatch, compose):
     monkeypatch.setenv("SENSEMAP_ROOT", str(tmp_path))
     cfg = compose("task=report", f"tracking.uri={store.uri}", "task.qualitative=false", "task.claims_latency_px=32")

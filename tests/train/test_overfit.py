@@ -12,6 +12,9 @@ from sensemap_bench.tasks.train import build_module
 from tests.helpers.data import make_tiny_dataset
 from tests.helpers.models import LAMA_SMALL, SMALL_MODELS
 
+# trains real models to a measured loss drop: end to end (make test, CI), not the fast tier
+pytestmark = pytest.mark.slow
+
 #: (model, loss, extra overrides, epochs, metric that must fall, required final/initial ratio)
 #: 10 steps per epoch (4 maps repeated 10 times, batch 4). LaMa keeps its own learning rates.
 CASES = [

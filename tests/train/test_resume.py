@@ -13,6 +13,9 @@ from sensemap_bench.train import checkpoints as ck
 from tests.helpers.data import make_tiny_dataset
 from tests.helpers.models import LAMA_SMALL, SMALL_MODELS
 
+# fits, kills and resumes real models: end to end (make test, CI), not the fast tier
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture
 def one_thread():

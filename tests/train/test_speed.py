@@ -86,6 +86,7 @@ def test_config_switches_reach_the_optimiser(cfg):
     assert fused.defaults["fused"] is True and not plain.defaults.get("fused")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("loss", ["mse", "mix"])
 def test_tuned_and_plain_reach_the_same_losses(cfg, loss):
     """Same seed, same batches: fused Adam on one thread vs foreach Adam on torch's default threads."""
@@ -95,6 +96,7 @@ def test_tuned_and_plain_reach_the_same_losses(cfg, loss):
     assert tuned == pytest.approx(plain, rel=TUNED_RTOL)
 
 
+@pytest.mark.slow
 def test_bf16_autocast_matches_fp32_within_tolerance(cfg):
     c = cfg("loss=mse", "optimizer.fused=false")
     fp32 = train_losses(c)

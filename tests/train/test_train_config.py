@@ -14,6 +14,7 @@ def cfg_of(monkeypatch, tmp_path, compose):
     return compose
 
 
+@pytest.mark.slow
 def test_lama_fourier_trains_with_lamas_protocol_by_default(cfg_of):
     assert protocol_of(cfg_of("model=lama_fourier")) == "lama"
     assert protocol_of(cfg_of("model=lama_fourier", "loss=mix")) == "lama"

@@ -188,6 +188,7 @@ def test_real_houseexpo_split_and_files():
         assert w.start_mask.any() and len(plan.rooms) >= 1
 
 
+@pytest.mark.slow
 @pytest.mark.realdata
 def test_real_kth_all_floors_parse_and_dedup():
     src = KTHSource(str(KTH / "xml"))
