@@ -53,6 +53,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+from onboard_study import predict_every_study, upscale
 from timing import interleaved, peak_rss_mb, reset_peak_rss, settings, vm_hwm_mb, write_json
 
 from sensemap_bench.hardware import cpu_summary, fast_bf16
@@ -138,12 +139,6 @@ def quick_train(model: torch.nn.Module, x: np.ndarray, y: np.ndarray, steps: int
         loss.backward()
         opt.step()
     model.eval()
-
-
-def upscale(a: np.ndarray, size: int) -> np.ndarray:
-    """Nearest-neighbour upscale of a square map ``a`` to ``size`` (an integer multiple of its side)."""
-    k = size // a.shape[-1]
-    return np.repeat(np.repeat(a, k, axis=-2), k, axis=-1)
 
 
 # --------------------------------------------------------------------------- variants
@@ -260,58 +255,6 @@ def table6_hours(res: dict, model: str, step_ms: float, paper_steps: int) -> Non
     res["table6_paper_hours_torch_fp32_eager"] = round(PAPER_EPISODES * paper_steps * (lat["torch"]["fp32_eager"] + step_ms) / 3.6e6, 1)
 
 
-# --------------------------------------------------------------------------- predict_every study
-
-
-GRID = [(64, 1), (64, 4), (128, 1), (64, 2), (64, 8), (128, 4)]  # most telling first (saved as it goes)
-
-
-def predict_every_study(model, res: dict, settings_: DeploySettings, calib: np.ndarray, episodes: int,
-                        max_time_s: float, out: Path, grid: list[tuple[int, int]] = GRID) -> None:
-    """Exploration episodes with ``model`` predicting every k steps, for each (input px, k) in ``grid``:
-    how prediction frequency trades time for coverage; writes into ``res`` (and saves to ``out``)."""
-    from sensemap_bench.explore.episode import EpisodeSettings, run_episode
-    from sensemap_bench.explore.predictor import ModelPredictor
-    from sensemap_bench.explore.sensemap_explorer import SenseMapExplorer
-    from sensemap_bench.world.lidar import Lidar
-    from sensemap_bench.world.procedural import generate
-    from sensemap_bench.world.raster import rasterize
-
-    mpp, radius = 0.0625, 0.2 / 0.0625  # experiment=demo world (conf/world/default.yaml)
-    kinds = ["office", "apartment", "hospital", "apartment"]
-    worlds = [rasterize(generate(kinds[i % 4], 7, i), mpp, radius) for i in range(episodes)]
-    preds = {px: ModelPredictor(model, px, deploy=settings_, calibration=upscale(calib, px))
-             for px in sorted({g[0] for g in grid})}
-    table = res["predict_every"] = {}
-    res["predict_every_settings"] = {"backend": settings_.backend, "precision": settings_.precision,
-                                     "threads": settings_.threads, "max_time_s": max_time_s,
-                                     "maps": [w.map_id for w in worlds], "crop_px": 128, "w_prob": 10.0}
-    for px, k in grid:
-        rows = []
-        for i, w in enumerate(worlds):
-            ex = SenseMapExplorer(preds[px], crop_px=128, predict_every=k, w_prob=10.0)
-            r = run_episode(w, ex, Lidar(beams=720, range_px=64, seed=i), w.sample_start(np.random.default_rng(i)),
-                            EpisodeSettings(max_time_s=max_time_s), keep_maps=False)
-            rows.append(r)
-        key = f"input{px}_every{k}"
-        pred_s = sum(r.timings["prediction_s"] for r in rows)
-        n_pred = sum(r.predictions for r in rows)
-        table[key] = {
-            "input_px": px, "predict_every": k, "episodes": len(rows),
-            "exploration_time_s": round(float(np.mean([r.sim_time_s for r in rows])), 1),
-            "time_with_compute_s": round(float(np.mean([r.time_with_compute_s for r in rows])), 1),
-            "coverage": round(float(np.mean([r.coverage for r in rows])), 4),
-            "ra": round(float(np.mean([r.ra for r in rows])), 4),
-            "steps": round(float(np.mean([r.steps for r in rows])), 1),
-            "predictions": round(n_pred / len(rows), 1),
-            "prediction_ms": round(1e3 * pred_s / max(n_pred, 1), 2),
-            "model_s_per_episode": round(pred_s / len(rows), 2),
-            "wall_s_per_episode": round(float(np.mean([r.wall_s for r in rows])), 2),
-        }
-        print(f"  predict_every {key}: {table[key]}", flush=True)
-        write_json(out, res)
-
-
 # --------------------------------------------------------------------------- main
 
 
@@ -329,6 +272,9 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--study-grid", default=None,
                     help="only the predict_every study, for these input:every pairs (e.g. 64:1,64:8), on the "
                          "same seeded data and weights: shards of the study that can run side by side")
+    ap.add_argument("--study-backend", default="openvino", choices=["torch", "onnxruntime", "openvino"],
+                    help="--study-grid's deployed form (default: the fastest measured here, openvino int8)")
+    ap.add_argument("--study-precision", default="int8", choices=["fp32", "bf16", "int8"])
     ap.add_argument("--big", type=int, default=BIG_PX, help="the large input size (640: the paper's 2L)")
     ap.add_argument("--out", type=Path, default=ROOT / "reports" / "bench" / "onboard.json")
     args = ap.parse_args(argv)
@@ -341,7 +287,7 @@ def main(argv: list[str] | None = None) -> dict:
                  "loadavg_1m_start": round(os.getloadavg()[0], 2), "ssim_tol": SSIM_TOL, "skipped": []}
     n_test, n_calib = (4, 8) if args.quick else (16, 32)
     n_test_640, n_calib_640 = (2, 4) if args.quick else (4, 8)
-    repeats, warmup = 3, 1
+    repeats, warmup = 5, 1
     with tempfile.TemporaryDirectory(prefix="bench-onboard-") as tmp:
         xtr, ytr, xte, yte = demo_data(args.samples, Path(tmp))
     res["demo_data"] = {"train": len(xtr), "test": len(xte), "samples": args.samples}
@@ -368,7 +314,8 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"{name}: {res['weights'][name]}", flush=True)
         if args.study_grid:
             grid = [tuple(int(v) for v in pair.split(":")) for pair in args.study_grid.split(",")]
-            study = DeploySettings(backend="onnxruntime", precision="fp32", threads=args.threads)
+            study = DeploySettings(backend=args.study_backend, precision=args.study_precision, threads=args.threads,
+                                   calibration_crops=len(calib))
             predict_every_study(model, res, study, calib, args.episodes, 300.0 if args.quick else 600.0, args.out, grid)
             return res
         bench_size(res, name, model, DEMO_PX, calib, xq, yq, args.threads, 2 * repeats, warmup, "_demo", res["skipped"])

@@ -14,6 +14,8 @@ oracle: false
 backend: torch
 # auto | fp32 | bf16 (torch, openvino) | int8 (onnxruntime: static QDQ; openvino: NNCF; both calibrated
 # on training crops); auto: bf16 on torch/openvino where hardware.fast_bf16() says it pays, else fp32
+# (auto never picks int8: quantising trades accuracy for speed, a choice with a measured price,
+# benchmarks/onboard.py `ssim_delta`, that a user makes explicitly; openvino int8 is the fastest form here)
 precision: auto
 # intra-op threads; null = the usable cores shared out over the parallel workers
 threads: null
