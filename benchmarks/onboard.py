@@ -296,8 +296,9 @@ def main(argv: list[str] | None = None) -> dict:
     xq, yq = xte[:n_test], yte[:n_test]
     trained = {}
     for name in args.models:
+        # the model exactly as the demo trains it (its position embedding sized for img_size 640, read at
+        # 64 px), so the store's demo run loads into it
         cfg = dict(compose(["experiment=demo", f"model={name}"]).model)
-        cfg["img_size"] = DEMO_PX
         torch.manual_seed(0)
         model = build_model(cfg)
         stored = stored_demo_run(name)
