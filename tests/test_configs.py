@@ -318,3 +318,24 @@ def test_every_group_has_a_check():
 def test_every_option_builds(group, option, tmp_path, map_folders):
     extra = ["run_id=none"] if (group, option) == ("task", "evaluate") else []
     CHECKS[group](composed(group, option, *extra), option, tmp_path, map_folders)
+
+
+def test_the_suites_yaml_parse_cache_composes_what_hydra_does_and_sees_edits(tmp_path, compose):
+    """tests/helpers/yaml_cache.py (installed for every test): the same configs as Hydra's own loader, and
+    a file written again is parsed again."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra._internal.core_plugins.file_config_source import FileConfigSource
+    from omegaconf import OmegaConf
+
+    assert FileConfigSource.load_config.cached
+    overrides = ("task=explore", "experiment=demo", "explorer=sensemap_safe", "predictor=openvino")
+    cached = OmegaConf.to_yaml(compose(*overrides))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(FileConfigSource, "load_config", FileConfigSource.uncached_load_config)
+        assert OmegaConf.to_yaml(compose(*overrides)) == cached
+    (tmp_path / "config.yaml").write_text("a: 1\n")
+    with initialize_config_dir(str(tmp_path), version_base="1.3"):
+        assert hydra_compose("config").a == 1
+        (tmp_path / "config.yaml").write_text("a: 22\nb: x\n")
+        assert OmegaConf.to_container(hydra_compose("config")) == {"a": 22, "b": "x"}

@@ -22,6 +22,7 @@ def install() -> None:
 
     if getattr(FileConfigSource.load_config, "cached", False):
         return
+    FileConfigSource.uncached_load_config = FileConfigSource.load_config
 
     def load_config(self, config_path: str) -> ConfigResult:
         full_path = os.path.realpath(os.path.join(self.path, self._normalize_file_name(config_path)))
