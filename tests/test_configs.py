@@ -321,18 +321,17 @@ def test_every_option_builds(group, option, tmp_path, map_folders):
 
 
 def test_the_suites_yaml_parse_cache_composes_what_hydra_does_and_sees_edits(tmp_path, compose):
-    """tests/helpers/yaml_cache.py (installed for every test): the same configs as Hydra's own loader, and
-    a file written again is parsed again."""
+    """tests/helpers/yaml_cache.py (installed for every test): the same configs as OmegaConf's own loader,
+    and a file written again is parsed again."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
-    from hydra._internal.core_plugins.file_config_source import FileConfigSource
     from omegaconf import OmegaConf
 
-    assert FileConfigSource.load_config.cached
+    assert OmegaConf.load.cached
     overrides = ("task=explore", "experiment=demo", "explorer=sensemap_safe", "predictor=openvino")
     cached = OmegaConf.to_yaml(compose(*overrides))
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(FileConfigSource, "load_config", FileConfigSource.uncached_load_config)
+        mp.setattr(OmegaConf, "load", staticmethod(OmegaConf.load.uncached))
         assert OmegaConf.to_yaml(compose(*overrides)) == cached
     (tmp_path / "config.yaml").write_text("a: 1\n")
     with initialize_config_dir(str(tmp_path), version_base="1.3"):

@@ -2,7 +2,9 @@
 
 Hydra reads and parses every YAML file of the defaults tree again at each compose (OmegaConf's loader
 is PyYAML's pure-Python one), and the tests compose a few thousand times: in-process app runs compose
-twice each, the config tests once per option. Keyed by the file's path, size and mtime, so a config a
+twice each, the config tests once per option. The cache sits in ``OmegaConf.load``, which Hydra's file
+config source calls for every file (patching that source itself would not last: Hydra's plugin scanner
+re-executes its module, redefining the class). Keyed by the file's path, size and mtime, so a file a
 test writes or edits is parsed afresh; every caller gets its own copy of the parsed config.
 """
 
@@ -12,33 +14,26 @@ import os
 
 from omegaconf import OmegaConf
 
-_PARSED: dict[tuple[str, int, int], tuple[dict, object]] = {}
+_PARSED: dict[tuple[str, int, int], object] = {}
 
 
 def install() -> None:
-    """Patch Hydra's file config source with the parse cache (idempotent)."""
-    from hydra._internal.core_plugins.file_config_source import FileConfigSource
-    from hydra.plugins.config_source import ConfigLoadError, ConfigResult, ConfigSource
-
-    if getattr(FileConfigSource.load_config, "cached", False):
+    """Patch ``OmegaConf.load`` with the parse cache (idempotent)."""
+    if getattr(OmegaConf.load, "cached", False):
         return
-    FileConfigSource.uncached_load_config = FileConfigSource.load_config
+    uncached = OmegaConf.load
 
-    def load_config(self, config_path: str) -> ConfigResult:
-        full_path = os.path.realpath(os.path.join(self.path, self._normalize_file_name(config_path)))
-        try:
-            st = os.stat(full_path)
-        except FileNotFoundError:
-            raise ConfigLoadError(f"Config not found : {full_path}") from None
-        key = (full_path, st.st_size, st.st_mtime_ns)
+    def load(file_):
+        name = file_ if isinstance(file_, (str, os.PathLike)) else getattr(file_, "name", None)
+        if not isinstance(name, (str, os.PathLike)):
+            return uncached(file_)
+        path = os.path.realpath(name)
+        st = os.stat(path)
+        key = (path, st.st_size, st.st_mtime_ns)
         if key not in _PARSED:
-            with open(full_path, encoding="utf-8") as f:
-                text = f.read()
-            _PARSED[key] = (ConfigSource._get_header_dict(text[:512]),
-                            OmegaConf.to_container(OmegaConf.create(text) if text.strip() else OmegaConf.create({})))
-        header, container = _PARSED[key]
-        return ConfigResult(config=OmegaConf.create(container), path=f"{self.scheme()}://{self.path}",
-                            provider=self.provider, header=dict(header))
+            _PARSED[key] = OmegaConf.to_container(uncached(file_))
+        return OmegaConf.create(_PARSED[key])
 
-    load_config.cached = True
-    FileConfigSource.load_config = load_config
+    load.cached = True
+    load.uncached = uncached
+    OmegaConf.load = staticmethod(load)
