@@ -14,8 +14,9 @@ oracle: false
 backend: torch
 # auto | fp32 | bf16 (torch, openvino) | int8 (onnxruntime: static QDQ; openvino: NNCF; both calibrated
 # on training crops); auto: bf16 on torch/openvino where hardware.fast_bf16() says it pays, else fp32
-# (auto never picks int8: quantising trades accuracy for speed, a choice with a measured price,
-# benchmarks/onboard.py `ssim_delta`, that a user makes explicitly; openvino int8 is the fastest form here)
+# (int8 by auto only where deploy.INT8_AUTO records it measured faster and as good, which no CPU measured
+# here has earned; on openvino never, since it needs calibration crops: openvino int8, the fastest form
+# on a CPU without VNNI, is chosen explicitly, its quality price is benchmarks/onboard.py `ssim_delta`)
 precision: auto
 # intra-op threads; null = the usable cores shared out over the parallel workers
 threads: null

@@ -3,9 +3,9 @@
 Why a third engine: on CPUs without int8 dot-product instructions (AVX-512 but no VNNI/AMX) the
 onnxruntime int8 kernels barely beat fp32, while OpenVINO's oneDNN int8 convolutions (``vpmaddubsw``
 based) still run about twice fp32's speed; SenseMapNet at 640² is ~85 % 3×3 convolutions, so int8
-there is what reaches the issue-20 target: measured on a 2-core Xeon (AVX-512, no VNNI/AMX), one
-thread, 640², int8 took 3.2-3.4x less thread CPU time than torch fp32 eager, fp32 2.0x, SSIM within
-0.0002 of fp32 (benchmarks/onboard.py).
+there is the fastest form: measured on a 2-core Xeon (AVX-512, no VNNI/AMX), one thread, 640²,
+int8 ran 2.7-3.0x faster than torch fp32 eager (wall medians; 2.8x on thread CPU time), fp32 2.0x,
+SSIM within 0.0002 of fp32 (benchmarks/onboard.py).
 
 * fp32: ``INFERENCE_PRECISION_HINT=f32`` set explicitly (the plugin would pick bf16 on its own
   wherever the CPU has bf16 instructions), ``PERFORMANCE_HINT=LATENCY``, one stream, and
