@@ -45,6 +45,22 @@ def pytest_configure(config):
 
 
 @pytest.fixture(autouse=True)
+def worker_keeps_its_threads():
+    """Code under test may set torch's thread count for its process (a deployed predictor, ``task.threads``,
+    an explore worker); restore the worker's share afterwards. Left at 2 threads while the other worker
+    is busy, torch's OpenMP threads wait on each other: measured, the next test's 30 training steps and
+    ONNX export took 74 s of CPU instead of 20."""
+    import sys
+
+    torch = sys.modules.get("torch")
+    before = torch.get_num_threads() if torch is not None else THREADS
+    yield
+    torch = sys.modules.get("torch")
+    if torch is not None and before is not None and torch.get_num_threads() != before:
+        torch.set_num_threads(before)
+
+
+@pytest.fixture(autouse=True)
 def no_hydra_state_between_tests():
     """A test that runs the Hydra app in-process leaves HydraConfig (choices, output dir) set in its
     worker; clear it so the next test there sees the state a fresh process has."""

@@ -25,7 +25,11 @@ from multiprocessing.connection import Client, Listener
 from pathlib import Path
 
 PRELOAD = ("torch", "lightning", "torchmetrics", "mlflow", "mlflow.tracking", "pandas", "matplotlib",
-           "sensemap_bench.app", "sensemap_bench.tasks.train")
+           "sensemap_bench.app", "sensemap_bench.tasks.train",
+           # the sqlite store every run opens (SQLAlchemy, Alembic, MLflow's models): ~2 s per app run
+           "mlflow.store.tracking.sqlalchemy_store", "mlflow.store.db.utils", "alembic.command",
+           "alembic.runtime.migration", "sqlalchemy.dialects.sqlite", "mlflow.tracing.otel",
+           "mlflow.genai.scorers", "pygments.lexers.python", "hydra._internal.instantiate._instantiate2")
 #: thread settings the server must not fix for its children (each child applies its own)
 THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")
 
@@ -95,6 +99,19 @@ def _exit(code: int) -> None:
     os._exit(code)
 
 
+def _parse_configs() -> None:
+    """Fill the suite's YAML parse cache (``tests.helpers.yaml_cache``) with every project config, so no
+    app process parses one again (keyed by path, size and mtime: a file a test edits is read afresh)."""
+    from omegaconf import OmegaConf
+
+    from sensemap_bench.config import conf_dir
+    from tests.helpers import yaml_cache
+
+    yaml_cache.install()
+    for path in sorted(Path(conf_dir()).rglob("*.yaml")):
+        OmegaConf.load(path)
+
+
 def serve(name: str, authkey: bytes) -> None:
     """Import ``PRELOAD``, then serve requests on the abstract socket ``name``: for each, a forked
     waiter forks the app process, reports its pid, then its exit status, and ends."""
@@ -104,6 +121,7 @@ def serve(name: str, authkey: bytes) -> None:
     ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG: end with the test process
     for module in PRELOAD:
         importlib.import_module(module)
+    _parse_configs()
     signal.signal(signal.SIGCHLD, signal.SIG_IGN)  # waiters are reaped by the kernel
     with Listener("\0" + name, authkey=authkey) as listener:  # abstract socket: no file to unlink
         while True:
