@@ -20,8 +20,10 @@ left untouched), so demo/CI runs are deterministic; such runs must be tagged ``w
 
 from __future__ import annotations
 
+import copy
+import functools
 import warnings
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from unittest import mock
 
@@ -150,6 +152,28 @@ class _Seeded:
         return self._fork.__exit__(*exc)
 
 
+_RANDOM_BUILT: dict[tuple[str, int], nn.Module] = {}
+
+
+def _reuse_random(build: Callable[..., nn.Module]) -> Callable[..., nn.Module]:
+    """A seeded random backbone is a pure function of its seed: build it once per process and hand out
+    copies. A sweep's jobs in one process (Hydra's basic launcher) otherwise initialise VGG16, AlexNet
+    and Inception again for every job (3.5 s a job on a 2-core machine). Pretrained ones are read from
+    their files every time."""
+
+    @functools.wraps(build)
+    def built(pretrained: bool, seed: int = 0) -> nn.Module:
+        if pretrained:
+            return build(pretrained, seed)
+        key = (build.__name__, int(seed))
+        if key not in _RANDOM_BUILT:
+            _RANDOM_BUILT[key] = build(False, seed)
+        return copy.deepcopy(_RANDOM_BUILT[key])
+
+    return built
+
+
+@_reuse_random
 def vgg16_features(pretrained: bool, seed: int = 0) -> nn.Sequential:
     """Frozen torchvision VGG16 ``features`` (conv part, 31 modules; index by :data:`VGG16_LAYERS`).
 
@@ -168,6 +192,7 @@ def vgg16_features(pretrained: bool, seed: int = 0) -> nn.Sequential:
     return freeze(features)
 
 
+@_reuse_random
 def alexnet_features(pretrained: bool, seed: int = 0) -> nn.Sequential:
     """Frozen torchvision AlexNet ``features`` (the part LPIPS uses), seeded random or ImageNet."""
     with _Seeded(seed):
@@ -210,6 +235,7 @@ def fid_inception_trunk(pretrained: bool, seed: int = 0) -> nn.Module:
     return freeze(net)
 
 
+@_reuse_random
 def fid_inception(pretrained: bool, seed: int = 0) -> nn.Module:
     """pytorch-fid ``InceptionV3`` returning the pool3 (2048-d) block; input B×3×H×W in [0, 1].
 
@@ -230,6 +256,7 @@ def fid_inception(pretrained: bool, seed: int = 0) -> nn.Module:
     return freeze(model)
 
 
+@_reuse_random
 def lpips_alex(pretrained: bool, seed: int = 0) -> nn.Module:
     """``lpips.LPIPS(net="alex", version="0.1")`` with our AlexNet trunk and the package's linear heads.
 

@@ -87,3 +87,15 @@ def test_random_backbones_are_seeded_and_leave_global_rng_alone():
     assert torch.equal(torch.rand(3), expect)
     assert same_params(a, backbones.vgg16_features(False, seed=7))
     assert not same_params(a, backbones.vgg16_features(False, seed=8))
+
+
+@pytest.mark.parametrize("build", [backbones.vgg16_features, backbones.lpips_alex, backbones.fid_inception])
+def test_a_random_backbone_built_again_is_an_equal_independent_copy(build):
+    first = build(False, seed=3)
+    with torch.no_grad():
+        next(first.parameters()).add_(1.0)  # a caller's change must not reach the next build
+    again, fresh = build(False, seed=3), build(False, seed=3)
+    assert again is not fresh and same_params(again, fresh) and not same_params(first, again)
+    assert all(not p.requires_grad for p in again.parameters()) and not again.training
+    backbones._RANDOM_BUILT.clear()
+    assert same_params(build(False, seed=3), fresh)  # what the cache holds is what a fresh build makes
