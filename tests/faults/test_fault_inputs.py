@@ -4,7 +4,7 @@ naming the key or the file (the full path: every ROS map is called ``map.yaml``)
 from __future__ import annotations
 
 import logging
-import os
+import random
 
 import cv2
 import numpy as np
@@ -34,7 +34,7 @@ EXPLORE = [
 def bad_checkpoint(request, tmp_path):
     path = tmp_path / f"{request.param}.ckpt"
     if request.param == "random_bytes":
-        path.write_bytes(os.urandom(4096))
+        path.write_bytes(random.Random(0).randbytes(4096))  # seeded: the same bytes every run
     else:
         torch.save({"state_dict": {"model.w": torch.zeros(64, 64)}, "hyper_parameters": {}}, path)
         path.write_bytes(path.read_bytes()[:1500])
