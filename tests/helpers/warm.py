@@ -26,10 +26,9 @@ from pathlib import Path
 
 PRELOAD = ("torch", "lightning", "torchmetrics", "mlflow", "mlflow.tracking", "pandas", "matplotlib",
            "sensemap_bench.app", "sensemap_bench.tasks.train",
-           # the sqlite store every run opens (SQLAlchemy, Alembic, MLflow's models): ~2 s per app run
-           "mlflow.store.tracking.sqlalchemy_store", "mlflow.store.db.utils", "alembic.command",
-           "alembic.runtime.migration", "sqlalchemy.dialects.sqlite", "mlflow.tracing.otel",
-           "mlflow.genai.scorers", "pygments.lexers.python", "hydra._internal.instantiate._instantiate2")
+           # the sqlite store every run opens (it brings SQLAlchemy, Alembic's migrations, MLflow's models
+           # and tracing): ~2 s per app run
+           "mlflow.store.tracking.sqlalchemy_store", "alembic.command", "sqlalchemy.dialects.sqlite")
 #: thread settings the server must not fix for its children (each child applies its own)
 THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")
 
