@@ -32,7 +32,7 @@ deps:
 	@$(PYTHON) sensemap_bench/sysdeps.py install
 
 ## Tests run in parallel over the cores (pytest-xdist); the slowest are listed at the end.
-PYTEST_OPTS ?= -n auto --dist worksteal --durations=15
+PYTEST_OPTS ?= -n auto --dist load --durations=15
 
 ## The whole test suite, slow and real-data tests included (what CI runs: .ci/run).
 test: deps $(STAMP)

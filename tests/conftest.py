@@ -44,6 +44,18 @@ def pytest_configure(config):
         torch.set_num_threads(THREADS)
 
 
+def pytest_collection_modifyitems(config, items):
+    """Modules with end-to-end (``slow``) tests first, the rest after, each in its usual order.
+
+    ``make test`` hands tests out with xdist's ``load`` scheduler: chunks from the front of this list to
+    whichever worker runs low. Long tests first and short ones last is the classic longest-first rule:
+    the run ends on short tests, so no core waits long for the other. In file order the last were the
+    2×2 sweep and a SIGKILL-resume training (53 s), and one core sat idle for 38 s of a 556 s run.
+    Whole modules move, so a module fixture is built once."""
+    slow_modules = {item.module.__name__ for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda item: item.module.__name__ not in slow_modules)
+
+
 @pytest.fixture(autouse=True)
 def worker_keeps_its_threads():
     """Code under test may set torch's thread count for its process (a deployed predictor, ``task.threads``,

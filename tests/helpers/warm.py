@@ -7,8 +7,10 @@ process) imports them once and forks one process per app run. That process is li
 own working directory, environment, ``sys.path`` (from ``PYTHONPATH``), arguments, stdout/stderr,
 process group (a signal to it reaches the app and its pool workers), torch threads from
 ``OMP_NUM_THREADS``; it runs ``sensemap_bench`` as ``__main__`` and exits with the app's exit
-status after the atexit handlers. Only imports ever ran in the server (no torch op, no thread), so
-forking it is safe. ``SENSEMAP_TEST_COLD=1`` starts every app cold instead.
+status after the atexit handlers. The server also builds the seeded random backbones of seed 0 (what
+``pretrained: false`` jobs build, ``metrics.backbones``), on one torch thread. Beyond imports that is
+all it ever ran: no OpenMP pool and no other thread exist when it forks, so forking it is safe.
+``SENSEMAP_TEST_COLD=1`` starts every app cold instead.
 """
 
 from __future__ import annotations
@@ -61,10 +63,9 @@ def _child(req: dict) -> None:
     _streams(req)
     extra = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
     sys.path[:] = [req["cwd"], *extra, *[p for p in sys.path if p not in extra and p not in ("", ".")]]
-    if os.environ.get("OMP_NUM_THREADS"):
-        import torch
+    import torch
 
-        torch.set_num_threads(int(os.environ["OMP_NUM_THREADS"]))
+    torch.set_num_threads(int(os.environ.get("OMP_NUM_THREADS") or _DEFAULT_THREADS))
     import runpy
 
     import sensemap_bench
@@ -111,6 +112,25 @@ def _parse_configs() -> None:
         OmegaConf.load(path)
 
 
+#: torch's own thread count in the server before ``_prebuild_backbones`` set one (what a fresh app gets)
+_DEFAULT_THREADS = 1
+
+
+def _prebuild_backbones() -> None:
+    """Build the seeded random VGG16, LPIPS-AlexNet and FID Inception of seed 0 into the process cache
+    of ``metrics.backbones``, so every forked training or evaluation job copies them (0.2 s) instead of
+    initialising them (3.3 s of CPU a job). One torch thread: no OpenMP thread pool before the fork."""
+    global _DEFAULT_THREADS
+    import torch
+
+    from sensemap_bench.metrics import backbones
+
+    _DEFAULT_THREADS = torch.get_num_threads()
+    torch.set_num_threads(1)
+    for build in (backbones.vgg16_features, backbones.lpips_alex, backbones.fid_inception):
+        build(False, 0)
+
+
 def serve(name: str, authkey: bytes) -> None:
     """Import ``PRELOAD``, then serve requests on the abstract socket ``name``: for each, a forked
     waiter forks the app process, reports its pid, then its exit status, and ends."""
@@ -121,6 +141,7 @@ def serve(name: str, authkey: bytes) -> None:
     for module in PRELOAD:
         importlib.import_module(module)
     _parse_configs()
+    _prebuild_backbones()
     signal.signal(signal.SIGCHLD, signal.SIG_IGN)  # waiters are reaped by the kernel
     with Listener("\0" + name, authkey=authkey) as listener:  # abstract socket: no file to unlink
         while True:

@@ -102,13 +102,16 @@ def test_slurm_config_renders_the_sbatch_script(compose, monkeypatch, tmp_path):
 
 
 @pytest.mark.slow
-def test_joblib_four_parallel_jobs_into_one_sqlite_lose_nothing(store):
+def test_joblib_four_jobs_on_two_parallel_workers_into_one_sqlite_lose_nothing(store):
+    """Four jobs on two joblib workers (two writers at once, as many as the 2-core CI machine runs in
+    parallel; each loky worker imports the tracking stack afresh, ~13 core-s, so four workers cost twice
+    as much without testing more) write into one sqlite file: no row lost or doubled."""
     steps, names = 40, ["loss", "ssim_step", "psnr"]
     out = run_app(
         [
             "-m",
             "hydra/launcher=local_parallel",
-            "hydra.launcher.n_jobs=4",
+            "hydra.launcher.n_jobs=2",
             "task=sbtest_metrics",
             f"task.steps={steps}",
             "seed=0,1,2,3",
@@ -119,7 +122,7 @@ def test_joblib_four_parallel_jobs_into_one_sqlite_lose_nothing(store):
         timeout=300,
     )
     assert out.returncode == 0, out.stderr[-3000:]
-    assert "Joblib.Parallel(n_jobs=4" in out.stdout + out.stderr
+    assert "Joblib.Parallel(n_jobs=2" in out.stdout + out.stderr
 
     runs = search(store.uri)
     parent = runs[runs["tags.sensemap.role"] == "sweep"]
