@@ -32,6 +32,11 @@ Per model, at 640² and at the demo input size (64², the ``experiment=demo`` cr
 * ``predict_every``: demo-scale SenseMap exploration (128-px crop), deployed predictor at
   ``predict_every`` 1, 2, 4, 8 (input 64) and input 128 (1, 4): mean simulated time (Table 6), time
   with compute, ρ, RA, predictions, model ms per prediction, wall s; same maps and starts.
+* ``latency_ms_robot`` / ``speedup_robot`` / ``ssim_delta_robot`` ... (and ``cpu_ms_robot``, process CPU time):
+  the large size again on ``--robot-threads`` threads (default: every usable core): one predictor on
+  the whole computer, as a robot runs it, eager and every variant on the same threads.
+  ``target_3x_met`` / ``target_3x_met_robot``: issue 20's target (a form >= 3x faster than eager at the
+  large size, SSIM within 0.01) at ``--threads`` and at the robot's threads.
 Records ``hardware.cpu_summary()``, ``timing.settings`` and the load average at start and end.
 """
 
@@ -58,7 +63,7 @@ from timing import interleaved, peak_rss_mb, reset_peak_rss, settings, vm_hwm_mb
 
 from sensemap_bench.hardware import cpu_summary, fast_bf16
 from sensemap_bench.models import build_model
-from sensemap_bench.models.deploy import DeploySettings, deploy
+from sensemap_bench.models.deploy import DeploySettings, deploy, usable_cores
 
 DEMO_PX = 64  # experiment=demo: 128-px crops read at 64 (conf/experiment/demo.yaml)
 BIG_PX = 640  # the paper's 2L crop
@@ -193,7 +198,9 @@ def bench_size(res: dict, name: str, model, size: int, calib, xq, yq, threads: i
         reset_peak_rss()
         fn(probe)
         res.setdefault(f"peak_rss_mb{suffix}", {}).setdefault(name, {})[v] = round(vm_hwm_mb(), 1)
-    t = interleaved({v: (lambda fn=fn: fn(probe)) for v, fn in fns.items()}, repeats=repeats, warmup=warmup)
+    clock = time.thread_time if threads == 1 else time.process_time  # one thread: its own CPU time
+    t = interleaved({v: (lambda fn=fn: fn(probe)) for v, fn in fns.items()}, repeats=repeats, warmup=warmup,
+                    cpu_clock=clock)
     ref = t["torch.fp32_eager"]
     q_ref = quality(fns["torch.fp32"], xq, yq)
     for v, tv in t.items():
@@ -255,6 +262,14 @@ def table6_hours(res: dict, model: str, step_ms: float, paper_steps: int) -> Non
     res["table6_paper_hours_torch_fp32_eager"] = round(PAPER_EPISODES * paper_steps * (lat["torch"]["fp32_eager"] + step_ms) / 3.6e6, 1)
 
 
+def target_met(res: dict, model: str, suffix: str) -> bool:
+    """Issue 20's target at the large size: some deployed form >= 3x faster than torch fp32 eager (wall
+    medians, same run) with SSIM within :data:`SSIM_TOL` of torch fp32."""
+    sp, ssim_d = res[f"speedup{suffix}"][model], res[f"ssim_delta{suffix}"][model]
+    return any(p != "fp32_eager" and v >= 3.0 and abs(ssim_d[b][p]) <= SSIM_TOL
+               for b, by in sp.items() for p, v in by.items())
+
+
 # --------------------------------------------------------------------------- main
 
 
@@ -263,7 +278,10 @@ def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="few repeats, few test crops, 1 explore episode")
     ap.add_argument("--models", nargs="+", default=["sensemapnet"], choices=["sensemapnet", "sensemapnet_large"])
-    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--threads", type=int, default=1, help="threads of the main figures (1: one episode per core)")
+    ap.add_argument("--robot-threads", type=int, default=None,
+                    help="threads of the *_robot figures at the large size: one predictor on all the computer's "
+                         "cores, as a robot runs it (default: the usable cores; 0 or --threads: skip)")
     ap.add_argument("--samples", type=int, default=240, help="demo dataset size when no stored run is used")
     ap.add_argument("--train-steps", type=int, default=150)
     ap.add_argument("--paper-steps", type=int, default=2000, help="steps per paper-preset episode (issue 20 estimate)")
@@ -282,8 +300,9 @@ def main(argv: list[str] | None = None) -> dict:
     for noisy in ("sensemap_bench", "hydra", "numba"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
     torch.set_num_threads(args.threads)
+    robot_threads = usable_cores() if args.robot_threads is None else args.robot_threads
     t_start = time.perf_counter()
-    res: dict = {"quick": args.quick, "threads": args.threads, "cpu": cpu_summary(),
+    res: dict = {"quick": args.quick, "threads": args.threads, "robot_threads": robot_threads, "cpu": cpu_summary(),
                  "loadavg_1m_start": round(os.getloadavg()[0], 2), "ssim_tol": SSIM_TOL, "skipped": []}
     n_test, n_calib = (4, 8) if args.quick else (16, 32)
     n_test_640, n_calib_640 = (2, 4) if args.quick else (4, 8)
@@ -321,9 +340,13 @@ def main(argv: list[str] | None = None) -> dict:
             return res
         bench_size(res, name, model, DEMO_PX, calib, xq, yq, args.threads, 2 * repeats, warmup, "_demo", res["skipped"])
         write_json(args.out, res)
-        bench_size(res, name, model, args.big, upscale(calib[:n_calib_640], args.big), upscale(xq[:n_test_640], args.big),
-                   upscale(yq[:n_test_640], args.big), args.threads, repeats, warmup, "", res["skipped"])
+        big = (upscale(calib[:n_calib_640], args.big), upscale(xq[:n_test_640], args.big), upscale(yq[:n_test_640], args.big))
+        bench_size(res, name, model, args.big, *big, args.threads, repeats, warmup, "", res["skipped"])
         write_json(args.out, res)
+        if robot_threads not in (0, args.threads):
+            bench_size(res, name, model, args.big, *big, robot_threads, repeats, warmup, "_robot", res["skipped"])
+            write_json(args.out, res)
+        torch.set_num_threads(args.threads)
     res["big_px"] = args.big
     res["step_ms_640_non_model"] = round(step_ms_640(20 if args.quick else 60, args.big), 2)
     res["paper_steps_per_episode"] = args.paper_steps
@@ -331,9 +354,9 @@ def main(argv: list[str] | None = None) -> dict:
     table6_hours(res, "sensemapnet" if "sensemapnet" in trained else args.models[0], res["step_ms_640_non_model"],
                  args.paper_steps)
     first = "sensemapnet" if "sensemapnet" in trained else args.models[0]
-    sp = res["speedup"][first]
-    res["target_3x_met"] = any(p != "fp32_eager" and v >= 3.0 and abs(res["ssim_delta"][first][b][p]) <= SSIM_TOL
-                               for b, by in sp.items() for p, v in by.items())
+    res["target_3x_met"] = target_met(res, first, "")
+    if "speedup_robot" in res:
+        res["target_3x_met_robot"] = target_met(res, first, "_robot")
     write_json(args.out, res)
     if not args.skip_explore:
         best_backend = min(res["table6_paper_hours"], key=res["table6_paper_hours"].get)
@@ -347,7 +370,8 @@ def main(argv: list[str] | None = None) -> dict:
     res["complete"] = True
     write_json(args.out, res)
     print(json.dumps({k: res[k] for k in ("latency_ms", "cpu_speedup", "ssim_delta", "iou_delta", "table6_paper_hours",
-                                          "target_3x_met")}, indent=1))
+                                          "target_3x_met", "latency_ms_robot", "speedup_robot", "target_3x_met_robot")
+                      if k in res}, indent=1))
     print(f"wrote {args.out} ({res['bench_seconds']} s)")
     return res
 

@@ -41,9 +41,12 @@ class Timing:
     last: Any = None  # what the last call returned (for equality checks of the outputs)
 
 
-def interleaved(fns: dict[str, Callable[[], Any]], repeats: int, warmup: int) -> dict[str, Timing]:
+def interleaved(fns: dict[str, Callable[[], Any]], repeats: int, warmup: int,
+                cpu_clock: Callable[[], float] = time.thread_time) -> dict[str, Timing]:
     """Time each callable: warm-up for all, then ``repeats`` rounds of A B C …, so each side gets the
-    same repeats and warm-up and a burst of load hits every side in the same round."""
+    same repeats and warm-up and a burst of load hits every side in the same round. ``cpu_clock``:
+    the calling thread's CPU time (right for one-thread code), or ``time.process_time`` for code that
+    runs on several threads."""
     if repeats < 1 or warmup < 0:
         raise ValueError(f"interleaved: repeats must be >= 1 and warmup >= 0, got {repeats}, {warmup}")
     last = {}
@@ -54,10 +57,10 @@ def interleaved(fns: dict[str, Callable[[], Any]], repeats: int, warmup: int) ->
     cpu: dict[str, list[float]] = {n: [] for n in fns}
     for _ in range(repeats):
         for name, fn in fns.items():
-            t0, c0 = time.perf_counter(), time.thread_time()
+            t0, c0 = time.perf_counter(), cpu_clock()
             last[name] = fn()
             wall[name].append((time.perf_counter() - t0) * 1e3)
-            cpu[name].append((time.thread_time() - c0) * 1e3)
+            cpu[name].append((cpu_clock() - c0) * 1e3)
     return {n: Timing(min(wall[n]), statistics.median(wall[n]), min(cpu[n]), repeats, warmup, last.get(n))
             for n in fns}
 

@@ -38,6 +38,8 @@ def pytest_configure(config):
     from tests.helpers import yaml_cache
 
     yaml_cache.install()
+    if config.getoption("numprocesses", None) and not hasattr(config, "workerinput"):
+        _share_one_warm_server()
     if THREADS is not None:
         import torch
 
@@ -54,6 +56,16 @@ def pytest_collection_modifyitems(config, items):
     Whole modules move, so a module fixture is built once."""
     slow_modules = {item.module.__name__ for item in items if item.get_closest_marker("slow")}
     items.sort(key=lambda item: item.module.__name__ not in slow_modules)
+
+
+def _share_one_warm_server() -> None:
+    """The xdist controller starts the run's warm app server (``tests.helpers.warm``) before the workers
+    exist, so they inherit its address and fork their app processes from it: one server importing the
+    stack (~15 s of CPU) instead of one per worker, and it starts while the workers collect."""
+    from tests.helpers import warm
+
+    if os.environ.get("SENSEMAP_TEST_COLD") != "1" and warm.SHARED_ENV not in os.environ:
+        os.environ[warm.SHARED_ENV] = warm.warm_app().address
 
 
 @pytest.fixture(autouse=True)

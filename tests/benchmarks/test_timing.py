@@ -46,6 +46,14 @@ def test_interleaved_gives_every_side_the_same_warmup_and_repeats_in_rounds():
         interleaved(fns, repeats=0, warmup=0)
 
 
+def test_interleaved_reads_the_cpu_clock_it_is_given():
+    """Multi-threaded sides are timed on the process's CPU clock: the one passed is the one read."""
+    ticks = iter(range(100))
+    t = interleaved({"a": lambda: None, "b": lambda: None}, repeats=2, warmup=0, cpu_clock=lambda: 2.0 * next(ticks))
+    assert t["a"].cpu_best_ms == t["b"].cpu_best_ms == 2000.0
+    assert next(ticks) == 8  # two reads a call, four calls
+
+
 def test_ratio_refuses_sides_timed_differently():
     t = {"ref": Timing(10.0, 12.0, 9.0, 5, 1), "ours": Timing(2.0, 3.0, 1.5, 5, 1),
          "odd": Timing(1.0, 1.0, 1.0, 4, 1)}

@@ -146,7 +146,11 @@ def serve(name: str, authkey: bytes) -> None:
     with Listener("\0" + name, authkey=authkey) as listener:  # abstract socket: no file to unlink
         while True:
             conn = listener.accept()
-            req = conn.recv()
+            try:
+                req = conn.recv()
+            except EOFError:  # a client checking that the server is up (``WarmApp.alive``)
+                conn.close()
+                continue
             if req is None:
                 return
             if os.fork() == 0:  # the waiter
@@ -190,10 +194,19 @@ class WarmProcess:
         return self.returncode
 
 
-class WarmApp:
-    """Client of one server (started on first use, one per test process)."""
+#: ``name:authkey-hex`` of a server another process (the xdist controller) started for this run
+SHARED_ENV = "SENSEMAP_WARM_SERVER"
 
-    def __init__(self) -> None:
+
+class WarmApp:
+    """Client of one server: started here on first use, or the run's shared one (``attach``)."""
+
+    def __init__(self, attach: str | None = None) -> None:
+        self.proc = None
+        if attach:
+            self.name, key = attach.split(":")
+            self.authkey = bytes.fromhex(key)
+            return
         self.authkey = os.urandom(16)
         self.name = f"sensemap-warm-{os.getpid()}-{self.authkey.hex()[:8]}"
         env = {k: v for k, v in os.environ.items() if k not in THREAD_VARS}
@@ -206,14 +219,30 @@ class WarmApp:
         )
         atexit.register(self.close)
 
+    @property
+    def address(self) -> str:
+        """What :data:`SHARED_ENV` holds for clients in other processes."""
+        return f"{self.name}:{self.authkey.hex()}"
+
+    def alive(self) -> bool:
+        if self.proc is not None:
+            return self.proc.poll() is None
+        try:
+            Client("\0" + self.name, authkey=self.authkey).close()
+        except OSError:
+            return False
+        return True
+
     def _connect(self, timeout: float = 300):
         deadline = time.monotonic() + timeout
         while True:
             try:
                 return Client("\0" + self.name, authkey=self.authkey)
             except (FileNotFoundError, ConnectionRefusedError):
-                if self.proc.poll() is not None or time.monotonic() > deadline:
-                    raise RuntimeError(f"the warm app server exited ({self.proc.returncode})") from None
+                ended = self.proc is not None and self.proc.poll() is not None
+                if ended or time.monotonic() > deadline:
+                    code = self.proc.returncode if self.proc is not None else "shared"
+                    raise RuntimeError(f"the warm app server exited ({code})") from None
                 time.sleep(0.1)
 
     def start(self, args, env: dict[str, str], cwd: Path, stdout: Path, stderr: Path | None = None
@@ -242,7 +271,8 @@ class WarmApp:
                                                err.read_text(errors="replace"))
 
     def close(self) -> None:
-        if self.proc.poll() is None:
+        """Stop the server this client started (a shared one is its starter's to stop)."""
+        if self.proc is not None and self.proc.poll() is None:
             try:
                 with Client("\0" + self.name, authkey=self.authkey) as conn:
                     conn.send(None)
@@ -255,10 +285,12 @@ _SERVER: WarmApp | None = None
 
 
 def warm_app() -> WarmApp | None:
-    """This process's server (None under ``SENSEMAP_TEST_COLD=1``)."""
+    """This process's server: the run's shared one (:data:`SHARED_ENV`) while it is up, else one of its
+    own; None under ``SENSEMAP_TEST_COLD=1``."""
     global _SERVER
     if os.environ.get("SENSEMAP_TEST_COLD") == "1":
         return None
-    if _SERVER is None or _SERVER.proc.poll() is not None:
-        _SERVER = WarmApp()
+    if _SERVER is None or not _SERVER.alive():
+        shared = os.environ.get(SHARED_ENV)
+        _SERVER = WarmApp(shared) if shared and _SERVER is None else WarmApp()
     return _SERVER
