@@ -7,6 +7,9 @@ from selenium.webdriver.common.by import By
 
 from tests.helpers.report_store import TRAIN
 
+#: the rendered text (what a reader sees) of every element matching a CSS selector
+TEXTS = "return [...document.querySelectorAll(arguments[0])].map(e => e.innerText.trim())"
+
 
 @pytest.mark.slow
 @pytest.mark.timeout(240)
@@ -22,14 +25,16 @@ def test_report_html_renders_tables_and_figures(made_report, chrome, screenshot_
 
     tables = chrome.find_elements(By.TAG_NAME, "table")
     assert tables and all(t.is_displayed() for t in tables)
-    cells = [c.text for t in tables for c in t.find_elements(By.TAG_NAME, "td")]
+    # the rendered text of every cell in one round trip (a WebDriver call per cell was ~1,300 calls)
+    cells = chrome.execute_script(TEXTS, "table td")
     # the SenseMapNet/mix SSIM the store holds for the demo study is shown in a table cell
     ssim = TRAIN[("sensemapnet", "mix")][0]
-    shown = [
-        c for t in tables for c in t.find_elements(By.TAG_NAME, "td") if c.text.startswith(f"{ssim:.2f}")
-    ]
-    assert shown, cells[:40]
-    headers = " ".join(h.text for t in tables for h in t.find_elements(By.TAG_NAME, "th"))
+    shown = chrome.execute_script(
+        "return [...document.querySelectorAll('table td')].filter(c => c.innerText.trim().startsWith(arguments[0]))",
+        f"{ssim:.2f}",
+    )
+    assert shown and shown[0].is_displayed(), cells[:40]
+    headers = " ".join(chrome.execute_script(TEXTS, "table th"))
     assert "SSIM" in headers.upper()
 
     # every embedded figure decoded (a broken data URI renders with naturalWidth 0)
