@@ -37,7 +37,8 @@ Per model, at 640² and at the demo input size (64², the ``experiment=demo`` cr
   the whole computer, as a robot runs it, eager and every variant on the same threads.
   ``target_3x_met`` / ``target_3x_met_robot``: issue 20's target (a form >= 3x faster than eager at the
   large size, SSIM within 0.01) at ``--threads`` and at the robot's threads.
-Records ``hardware.cpu_summary()``, ``timing.settings`` and the load average at start and end.
+Records ``hardware.cpu_summary()``, ``timing.settings``, the load average at start and end, and
+``steal_s[_demo|_robot]``: CPU seconds the hypervisor took from this machine while each size was timed.
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from onboard_study import predict_every_study, upscale
-from timing import interleaved, peak_rss_mb, reset_peak_rss, settings, vm_hwm_mb, write_json
+from timing import interleaved, peak_rss_mb, reset_peak_rss, settings, steal_s, vm_hwm_mb, write_json
 
 from sensemap_bench.hardware import cpu_summary, fast_bf16
 from sensemap_bench.models import build_model
@@ -199,8 +200,11 @@ def bench_size(res: dict, name: str, model, size: int, calib, xq, yq, threads: i
         fn(probe)
         res.setdefault(f"peak_rss_mb{suffix}", {}).setdefault(name, {})[v] = round(vm_hwm_mb(), 1)
     clock = time.thread_time if threads == 1 else time.process_time  # one thread: its own CPU time
+    stolen = steal_s()
     t = interleaved({v: (lambda fn=fn: fn(probe)) for v, fn in fns.items()}, repeats=repeats, warmup=warmup,
                     cpu_clock=clock)
+    if stolen is not None:  # how much the host took from this VM while these were timed
+        res.setdefault(f"steal_s{suffix}", {})[name] = round(steal_s() - stolen, 2)
     ref = t["torch.fp32_eager"]
     q_ref = quality(fns["torch.fp32"], xq, yq)
     for v, tv in t.items():

@@ -65,6 +65,18 @@ def interleaved(fns: dict[str, Callable[[], Any]], repeats: int, warmup: int,
             for n in fns}
 
 
+def steal_s() -> float | None:
+    """CPU time the hypervisor gave other guests while this machine's CPUs wanted to run, since boot, in
+    seconds (``/proc/stat`` steal, all CPUs); None where the kernel does not report it. On a shared
+    virtual machine the wall-time figures of an interval carry its increase."""
+    try:
+        with open("/proc/stat") as f:
+            fields = f.readline().split()
+        return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return None
+
+
 def ratio(timings: dict[str, Timing], ref: str, ours: str, stat: str = "best_ms") -> float:
     """``ref / ours`` on ``stat``; refuses sides timed under different repeats or warm-up."""
     a, b = timings[ref], timings[ours]

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchmarks.timing import Timing, in_fresh_process, interleaved, ratio, settings
+from benchmarks.timing import Timing, in_fresh_process, interleaved, ratio, settings, steal_s
 
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
 
@@ -52,6 +52,14 @@ def test_interleaved_reads_the_cpu_clock_it_is_given():
     t = interleaved({"a": lambda: None, "b": lambda: None}, repeats=2, warmup=0, cpu_clock=lambda: 2.0 * next(ticks))
     assert t["a"].cpu_best_ms == t["b"].cpu_best_ms == 2000.0
     assert next(ticks) == 8  # two reads a call, four calls
+
+
+def test_steal_is_a_growing_count_of_seconds(monkeypatch):
+    first = steal_s()
+    assert first is not None and 0 <= first <= steal_s()
+    # a kernel that reports no steal column: None, not a crash
+    monkeypatch.setattr("builtins.open", lambda *a, **k: __import__("io").StringIO("cpu  1 2 3 4\n"))
+    assert steal_s() is None
 
 
 def test_ratio_refuses_sides_timed_differently():
