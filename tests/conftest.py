@@ -15,6 +15,9 @@ This file also gives each worker its share of the cores (threads of torch, BLAS 
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -39,7 +42,11 @@ def pytest_configure(config):
 
     yaml_cache.install()
     if config.getoption("numprocesses", None) and not hasattr(config, "workerinput"):
+        compiling = _compile_numba_kernels()
         _share_one_warm_server()
+        if compiling.wait() != 0:
+            print(f"tests.helpers.numba_cache failed (exit {compiling.returncode}): the workers compile "
+                  "the numba kernels themselves", file=sys.stderr)
     if THREADS is not None:
         import torch
 
@@ -56,6 +63,16 @@ def pytest_collection_modifyitems(config, items):
     Whole modules move, so a module fixture is built once."""
     slow_modules = {item.module.__name__ for item in items if item.get_closest_marker("slow")}
     items.sort(key=lambda item: item.module.__name__ not in slow_modules)
+
+
+def _compile_numba_kernels() -> subprocess.Popen:
+    """Fill numba's on-disk cache before the xdist workers start (``tests.helpers.numba_cache``: on a
+    fresh clone every worker and app process compiled the same kernels at once); runs beside the warm
+    server's start-up, and the controller waits for it."""
+    repo = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (str(repo), os.environ.get("PYTHONPATH")) if p))
+    return subprocess.Popen([sys.executable, "-m", "tests.helpers.numba_cache"], cwd=repo, env=env,
+                            stdin=subprocess.DEVNULL)
 
 
 def _share_one_warm_server() -> None:

@@ -16,6 +16,7 @@ both the frameless and the framed statistics come from one frameless dataset.
 from __future__ import annotations
 
 import math
+import multiprocessing as mp
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -131,7 +132,10 @@ def collect_counts(
     results: list[np.ndarray] = []
     bar = _bar(len(items), progress, "stats")
     if workers > 1 and len(jobs) > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        # forkserver, not fork: the stats task calls this with MLflow's threads (and a test worker's
+        # torch/OpenVINO pools) alive, and a forked child inherits whatever locks they held; the
+        # workers only read PNGs, so starting them clean costs ~1 s of imports
+        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("forkserver")) as pool:
             for part in pool.map(_count_chunk, jobs):
                 results.extend(part)
                 bar.update(len(part))
