@@ -43,7 +43,8 @@ def pytest_configure(config):
     yaml_cache.install()
     if config.getoption("numprocesses", None) and not hasattr(config, "workerinput"):
         compiling = _compile_numba_kernels()
-        _share_one_warm_server()
+        if _may_select_slow_tests(config):  # every app job is a slow test (the marker says so)
+            _share_one_warm_server()
         if compiling.wait() != 0:
             print(f"tests.helpers.numba_cache failed (exit {compiling.returncode}): the workers compile "
                   "the numba kernels themselves", file=sys.stderr)
@@ -63,6 +64,18 @@ def pytest_collection_modifyitems(config, items):
     Whole modules move, so a module fixture is built once."""
     slow_modules = {item.module.__name__ for item in items if item.get_closest_marker("slow")}
     items.sort(key=lambda item: item.module.__name__ not in slow_modules)
+
+
+def _may_select_slow_tests(config) -> bool:
+    """Whether ``-m`` leaves any ``slow`` test selected (``make test-fast``'s ``not slow`` does not)."""
+    markexpr = config.getoption("markexpr", "") or ""
+    if not markexpr:
+        return True
+    from _pytest.mark.expression import Expression
+
+    expression = Expression.compile(markexpr)
+    return any(expression.evaluate(lambda name, others=others, **_: name == "slow" or others)
+               for others in (False, True))
 
 
 def _compile_numba_kernels() -> subprocess.Popen:
