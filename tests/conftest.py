@@ -9,7 +9,9 @@ run in any order, several at once. A test is xdist-safe when it
 - builds what is expensive once per worker in a ``scope="session"`` fixture (e.g. ``store_template``);
 - needs a system package through ``sensemap_bench.sysdeps.problem(...)`` + ``pytest.fail`` (``make
   deps``'s instruction), never a skip.
-This file also gives each worker its share of the cores (threads of torch, BLAS and numba).
+This file also gives each worker its share of the cores (threads of torch, BLAS and numba), orders the
+tests (end-to-end modules first), and in the xdist controller fills numba's kernel cache and starts the
+run's one warm app server before the workers exist.
 """
 
 from __future__ import annotations
