@@ -19,7 +19,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -84,10 +83,10 @@ def _compile_numba_kernels() -> subprocess.Popen:
     """Fill numba's on-disk cache before the xdist workers start (``tests.helpers.numba_cache``: on a
     fresh clone every worker and app process compiled the same kernels at once); runs beside the warm
     server's start-up, and the controller waits for it."""
-    repo = Path(__file__).resolve().parents[1]
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (str(repo), os.environ.get("PYTHONPATH")) if p))
-    return subprocess.Popen([sys.executable, "-m", "tests.helpers.numba_cache"], cwd=repo, env=env,
-                            stdin=subprocess.DEVNULL)
+    from tests.helpers.warm import REPO, with_repo_on_path
+
+    return subprocess.Popen([sys.executable, "-m", "tests.helpers.numba_cache"], cwd=REPO,
+                            env=with_repo_on_path(dict(os.environ)), stdin=subprocess.DEVNULL)
 
 
 def _share_one_warm_server() -> None:

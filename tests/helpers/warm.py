@@ -194,6 +194,14 @@ class WarmProcess:
         return self.returncode
 
 
+REPO = Path(__file__).resolve().parents[2]
+
+
+def with_repo_on_path(env: dict[str, str]) -> dict[str, str]:
+    """``env`` with the checkout first on ``PYTHONPATH``, so a helper process can import ``tests``."""
+    return {**env, "PYTHONPATH": os.pathsep.join(p for p in (str(REPO), env.get("PYTHONPATH")) if p)}
+
+
 #: ``name:authkey-hex`` of a server another process (the xdist controller) started for this run
 SHARED_ENV = "SENSEMAP_WARM_SERVER"
 
@@ -209,9 +217,7 @@ class WarmApp:
             return
         self.authkey = os.urandom(16)
         self.name = f"sensemap-warm-{os.getpid()}-{self.authkey.hex()[:8]}"
-        env = {k: v for k, v in os.environ.items() if k not in THREAD_VARS}
-        repo = str(Path(__file__).resolve().parents[2])
-        env["PYTHONPATH"] = os.pathsep.join(p for p in (repo, env.get("PYTHONPATH")) if p)
+        env = with_repo_on_path({k: v for k, v in os.environ.items() if k not in THREAD_VARS})
         self.proc = subprocess.Popen(
             [sys.executable, "-c", ("import sys; from tests.helpers.warm import serve; "
              "serve(sys.argv[1], bytes.fromhex(sys.argv[2]))"), self.name, self.authkey.hex()],
@@ -225,6 +231,7 @@ class WarmApp:
         return f"{self.name}:{self.authkey.hex()}"
 
     def alive(self) -> bool:
+        """Whether the server still runs (a shared one: whether it still accepts a connection)."""
         if self.proc is not None:
             return self.proc.poll() is None
         try:
