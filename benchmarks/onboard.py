@@ -14,7 +14,11 @@ Per model, at 640² and at the demo input size (64², the ``experiment=demo`` cr
   reference), ``torch.fp32`` (deployed: BN folded, conv+ReLU fused, channels_last), ``torch.bf16``
   (only where ``hardware.fast_bf16()``; elsewhere it is emulated, listed in ``skipped``),
   ``onnxruntime.fp32`` and ``onnxruntime.int8`` (static QDQ, calibrated on training crops),
-  ``openvino.fp32``, ``openvino.bf16`` (where fast) and ``openvino.int8`` (NNCF, same crops).
+  ``openvino.fp32``, ``openvino.bf16`` (where fast) and ``openvino.int8`` (NNCF, same crops), each with
+  ``predictor.upsampling=auto`` (``upsampling[_demo|_robot]`` says which form that chose per variant).
+* ``upsampling_ablation[_demo|_robot].<model>``: openvino int8 in both forms of the transposed convs,
+  ``transposed`` and ``subpixel`` (latency, CPU time, speedup, SSIM delta; the one ``auto`` did not choose
+  is timed in the same interleaved rounds as the rest, outside the tables), and ``auto``'s choice.
 * ``speedup[_demo].<model>.<backend>.<precision>`` = fp32_eager latency / variant latency (same run),
   ``cpu_speedup...`` on thread CPU time.
 * ``ssim_delta[_demo]`` / ``iou_delta[_demo]``: SSIM and obstacle IoU on the unobserved pixels of the
@@ -174,7 +178,17 @@ def variants(model: torch.nn.Module, size: int, calib: np.ndarray, threads: int,
                                                                            threads=threads, calibration_crops=len(calib)),
                                                calibration=calib)
         log.info("  %s.%s at %d ready in %.0f s", backend, precision, size, time.perf_counter() - t0)
+    chosen = out.get("openvino.int8")
+    if chosen is not None:  # the form upsampling=auto did not choose: what that rule is worth here
+        other = "transposed" if chosen.upsampling == "subpixel" else "subpixel"
+        out[f"openvino.int8{ABLATION}{other}"] = deploy(model, size, DeploySettings(
+            backend="openvino", precision="int8", threads=threads, calibration_crops=len(calib), upsampling=other),
+            calibration=calib)
     return out
+
+
+#: marks a variant timed only for the upsampling ablation (``openvino.int8@transposed``), kept out of the tables
+ABLATION = "@"
 
 
 def quality(fn, x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
@@ -208,6 +222,10 @@ def bench_size(res: dict, name: str, model, size: int, calib, xq, yq, threads: i
     ref = t["torch.fp32_eager"]
     q_ref = quality(fns["torch.fp32"], xq, yq)
     for v, tv in t.items():
+        res.setdefault(f"upsampling{suffix}", {}).setdefault(name, {})[v.split(ABLATION)[0]] = getattr(
+            fns[v], "upsampling", "transposed")
+        if ABLATION in v:
+            continue
         backend, precision = v.split(".", 1)
         for key, val in ((f"latency_ms{suffix}", tv.median_ms), (f"cpu_ms{suffix}", tv.cpu_best_ms),
                          (f"speedup{suffix}", ref.median_ms / tv.median_ms),
@@ -218,6 +236,14 @@ def bench_size(res: dict, name: str, model, size: int, calib, xq, yq, threads: i
             res.setdefault(key, {}).setdefault(name, {}).setdefault(backend, {})[precision] = round(val, 5)
         res.setdefault(f"max_abs_logit_diff{suffix}", {}).setdefault(name, {})[v] = round(
             float(np.abs(tv.last - ref.last).max()), 6)
+    ablation = [v for v in t if ABLATION in v]
+    for v in ablation:  # both forms of openvino int8, timed in the same interleaved run
+        forms = {fns[k].upsampling: k for k in (v.split(ABLATION)[0], v)}
+        res.setdefault(f"upsampling_ablation{suffix}", {})[name] = {
+            form: {"latency_ms": round(t[k].median_ms, 3), "cpu_ms": round(t[k].cpu_best_ms, 3),
+                   "speedup": round(ref.median_ms / t[k].median_ms, 3),
+                   "ssim_delta": round(quality(fns[k], xq, yq)[0] - q_ref[0], 5)}
+            for form, k in sorted(forms.items())} | {"auto": fns[v.split(ABLATION)[0]].upsampling}
     res.setdefault(f"quality_fp32{suffix}", {})[name] = {"ssim": round(q_ref[0], 5), "iou_unobserved": round(q_ref[1], 5),
                                                          "test_crops": len(xq)}
     res.setdefault("timing", {})[f"{name}{suffix or '_640'}"] = settings(t)
@@ -311,6 +337,7 @@ def main(argv: list[str] | None = None) -> dict:
     n_test, n_calib = (4, 8) if args.quick else (16, 32)
     n_test_640, n_calib_640 = (2, 4) if args.quick else (4, 8)
     repeats, warmup = 5, 1
+    repeats_big = 3 if args.quick else 7  # at 640², where one round of every variant takes ~7 s
     with tempfile.TemporaryDirectory(prefix="bench-onboard-") as tmp:
         xtr, ytr, xte, yte = demo_data(args.samples, Path(tmp))
     res["demo_data"] = {"train": len(xtr), "test": len(xte), "samples": args.samples}
@@ -345,10 +372,10 @@ def main(argv: list[str] | None = None) -> dict:
         bench_size(res, name, model, DEMO_PX, calib, xq, yq, args.threads, 2 * repeats, warmup, "_demo", res["skipped"])
         write_json(args.out, res)
         big = (upscale(calib[:n_calib_640], args.big), upscale(xq[:n_test_640], args.big), upscale(yq[:n_test_640], args.big))
-        bench_size(res, name, model, args.big, *big, args.threads, repeats, warmup, "", res["skipped"])
+        bench_size(res, name, model, args.big, *big, args.threads, repeats_big, warmup, "", res["skipped"])
         write_json(args.out, res)
         if robot_threads not in (0, args.threads):
-            bench_size(res, name, model, args.big, *big, robot_threads, repeats, warmup, "_robot", res["skipped"])
+            bench_size(res, name, model, args.big, *big, robot_threads, repeats_big, warmup, "_robot", res["skipped"])
             write_json(args.out, res)
         torch.set_num_threads(args.threads)
     res["big_px"] = args.big

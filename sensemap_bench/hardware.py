@@ -20,8 +20,11 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 BF16_FLAGS = ("amx_bf16", "avx512_bf16")
-_RECORDED_FLAGS = ("avx2", "avx512f", "avx512_bf16", "avx512_vnni", "avx_vnni", "amx_tile", "amx_bf16",
-                   "amx_int8", "fma")
+#: the AVX-512 subset oneDNN calls ``avx512_core``; below it, OpenVINO's CPU plugin runs large transposed
+#: convolutions in fp32 even in an int8 graph (``models/subpixel.py``)
+AVX512_CORE_FLAGS = ("avx512f", "avx512bw", "avx512vl", "avx512dq")
+_RECORDED_FLAGS = ("avx2", "avx512f", "avx512bw", "avx512vl", "avx512dq", "avx512_bf16", "avx512_vnni", "avx_vnni",
+                   "amx_tile", "amx_bf16", "amx_int8", "fma")
 
 
 def _cpuinfo_field(name: str) -> str | None:
@@ -42,6 +45,11 @@ def cpu_model() -> str:
 def cpu_flags() -> frozenset[str]:
     """Every flag the kernel reports for this CPU (empty where ``/proc/cpuinfo`` is absent)."""
     return frozenset((_cpuinfo_field("flags") or "").split())
+
+
+def avx512_core() -> bool:
+    """True where the CPU has every flag of :data:`AVX512_CORE_FLAGS`."""
+    return set(AVX512_CORE_FLAGS) <= cpu_flags()
 
 
 def cpu_summary() -> dict:

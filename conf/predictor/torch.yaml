@@ -24,3 +24,7 @@ threads: null
 # without its run (a dataset folder); by run id they come from the run's own dataset
 calibration_crops: 32
 calibration_root: null
+# how the 2x2 stride-2 transposed convolutions run: transposed (as trained) | subpixel (1x1 conv +
+# depth-to-space, the same function) | auto: subpixel for openvino int8 on CPUs without AVX-512, where
+# OpenVINO would run most of them in fp32; else transposed (sensemap_bench/models/subpixel.py)
+upsampling: auto

@@ -13,6 +13,13 @@ Backends:
   is NNCF post-training quantisation calibrated on training crops, ``bf16`` only where
   ``hardware.fast_bf16()``; ``auto`` = bf16 there, else fp32.
 
+``predictor.upsampling``: ``transposed`` runs the 2×2 stride-2 transposed convolutions as they are,
+``subpixel`` as a 1×1 conv + depth-to-space (``subpixel.to_subpixel``: the same function, another graph);
+``auto`` = subpixel for openvino int8 on CPUs without AVX-512 (``hardware.avx512_core()``), where the
+plugin would run most of them in fp32 (measured on a 2-core AMD EPYC, AVX2, one thread, 640²: int8
+SenseMapNet 0.62 -> 0.52-0.55 s), else transposed (on the AVX-512 Xeon the CRD-ordered sub-pixel form
+measured slower).
+
 ``auto`` picks int8 only where :data:`INT8_AUTO` says the benchmark measured it faster *and* as good
 (``benchmarks/onboard.py``); bf16 on onnxruntime is not offered (no bf16 CPU kernels for convs). On
 openvino int8 is chosen explicitly (``predictor.precision=int8``): it needs calibration crops.
@@ -42,6 +49,7 @@ log = logging.getLogger(__name__)
 
 BACKENDS = ("torch", "onnxruntime", "openvino")
 PRECISIONS = ("auto", "fp32", "bf16", "int8")
+UPSAMPLING = ("auto", "transposed", "subpixel")
 SUPPORTED = {"torch": ("fp32", "bf16"), "onnxruntime": ("fp32", "int8"), "openvino": ("fp32", "bf16", "int8")}
 #: ``auto`` on onnxruntime picks int8 (on CPUs with int8 dot-product instructions) when this is true.
 #: False: measured only on a CPU without them (2-core Xeon, AVX-512, no VNNI/AMX), where static int8
@@ -68,6 +76,8 @@ class DeploySettings:
     calibration_crops: int = 32
     #: int8 calibration source when the model comes without its run: a dataset folder (layout)
     calibration_root: str | None = None
+    #: how 2×2 stride-2 transposed convolutions run: auto | transposed | subpixel (module docstring)
+    upsampling: str = "auto"
 
     def __post_init__(self):
         if self.backend not in BACKENDS:
@@ -77,6 +87,8 @@ class DeploySettings:
         if self.precision not in ("auto", *SUPPORTED[self.backend]):
             raise BackendError(f"predictor.backend={self.backend}: precision {self.precision} is not offered "
                                f"(choose from auto, {', '.join(SUPPORTED[self.backend])})")
+        if self.upsampling not in UPSAMPLING:
+            raise BackendError(f"predictor.upsampling={self.upsampling}: expected one of {', '.join(UPSAMPLING)}")
         if self.threads is not None and int(self.threads) < 1:
             raise BackendError(f"predictor.threads: expected >= 1 or null, got {self.threads}")
 
@@ -90,7 +102,8 @@ class DeploySettings:
         return DeploySettings(backend=str(get("backend", "torch")), precision=str(get("precision", "auto")),
                               threads=None if threads is None else int(threads), workers=int(workers),
                               calibration_crops=int(get("calibration_crops", 32)),
-                              calibration_root=None if get("calibration_root") is None else str(get("calibration_root")))
+                              calibration_root=None if get("calibration_root") is None else str(get("calibration_root")),
+                              upsampling=str(get("upsampling", "auto")))
 
 
 def usable_cores() -> int:
@@ -124,6 +137,16 @@ def choose_precision(settings: DeploySettings) -> str:
     return "int8" if INT8_AUTO and int8_hardware() else "fp32"
 
 
+def choose_upsampling(settings: DeploySettings, precision: str) -> str:
+    """``auto`` resolved by capability for the resolved ``precision`` (module docstring); an explicit
+    choice is kept."""
+    if settings.upsampling != "auto":
+        return settings.upsampling
+    from sensemap_bench.hardware import avx512_core
+
+    return "subpixel" if settings.backend == "openvino" and precision == "int8" and not avx512_core() else "transposed"
+
+
 # --------------------------------------------------------------------------- runtimes
 
 
@@ -135,6 +158,8 @@ class Runtime(abc.ABC):
     precision: str
     threads: int
     input_size: tuple[int, int]
+    #: the form the transposed convolutions run in (``DeploySettings.upsampling``, resolved)
+    upsampling: str = "transposed"
 
     @abc.abstractmethod
     def __call__(self, x: np.ndarray) -> np.ndarray:
@@ -344,6 +369,24 @@ def deploy(model: nn.Module, size: int | tuple[int, int], settings: DeploySettin
     size = (size, size) if isinstance(size, int) else tuple(int(s) for s in size)
     precision = choose_precision(settings)
     threads = choose_threads(settings)
+    upsampling = choose_upsampling(settings, precision)
+    runtime = _runtime(_upsampling_form(model, upsampling), size, settings, precision, threads, calibration, device)
+    runtime.upsampling = upsampling
+    return runtime
+
+
+def _upsampling_form(model: nn.Module, upsampling: str) -> nn.Module:
+    if upsampling != "subpixel":
+        return model
+    from sensemap_bench.models.subpixel import to_subpixel
+
+    form, converted = to_subpixel(model)
+    log.info("upsampling=subpixel: %d transposed convolutions as 1x1 conv + depth-to-space", converted)
+    return form
+
+
+def _runtime(model: nn.Module, size: tuple[int, int], settings: DeploySettings, precision: str, threads: int,
+             calibration: np.ndarray | Callable[[], np.ndarray] | None, device: str) -> Runtime:
     if settings.backend == "torch":
         return TorchRuntime(model, size, precision, threads, device)
     if str(device) != "cpu":
@@ -392,5 +435,5 @@ class DeployedModel(nn.Module):
         return torch.from_numpy(self.runtime(x.detach().cpu().float().numpy()))
 
 
-__all__ = ["BACKENDS", "BackendError", "DeploySettings", "DeployedModel", "Runtime", "calibration_crops",
-           "choose_precision", "choose_threads", "deploy", "exported", "quantised"]
+__all__ = ["BACKENDS", "UPSAMPLING", "BackendError", "DeploySettings", "DeployedModel", "Runtime", "calibration_crops",
+           "choose_precision", "choose_threads", "choose_upsampling", "deploy", "exported", "quantised"]

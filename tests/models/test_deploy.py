@@ -26,6 +26,7 @@ from sensemap_bench.models.deploy import (
     DeploySettings,
     choose_precision,
     choose_threads,
+    choose_upsampling,
     deploy,
     exported,
 )
@@ -86,13 +87,17 @@ def probs(pred, x: np.ndarray) -> np.ndarray:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("backend", ["onnxruntime", "openvino"])
-def test_torch_and_exported_backends_agree_on_a_trained_checkpoint(trained, backend):
+@pytest.mark.parametrize("backend, upsampling", [("onnxruntime", "transposed"), ("openvino", "transposed"),
+                                                 ("openvino", "subpixel"), ("torch", "subpixel")])
+def test_torch_and_exported_backends_agree_on_a_trained_checkpoint(trained, backend, upsampling):
     path, _ = trained
     x, _ = room_batch(4, seed=7)
-    ref = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="torch", precision="fp32"))
-    ort = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend=backend, precision="fp32"))
+    ref = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="torch", precision="fp32",
+                                                                               upsampling="transposed"))
+    ort = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend=backend, precision="fp32",
+                                                                               upsampling=upsampling))
     assert (ref.runtime.label, ort.runtime.label) == ("torch.fp32", f"{backend}.fp32")
+    assert (ref.runtime.upsampling, ort.runtime.upsampling) == ("transposed", upsampling)
     p_ref, p_ort = probs(ref, x), probs(ort, x)
     assert p_ref.std() > 0.05  # trained: not a constant map
     assert np.abs(p_ort - p_ref).max() <= FP32_TOL
@@ -110,16 +115,30 @@ def quantise_ops(runtime) -> int:
     return sum(op.get_type_name() == "FakeQuantize" for op in ov.Core().read_model(str(runtime.path)).get_ops())
 
 
+def transposed_convs(runtime) -> int:
+    """How many transposed convolutions the runtime's graph holds (ONNX or OpenVINO IR)."""
+    if runtime.path.suffix == ".onnx":
+        return sum(n.op_type == "ConvTranspose" for n in onnx.load(str(runtime.path)).graph.node)
+    import openvino as ov
+
+    model = ov.Core().read_model(str(runtime.path))
+    return sum(op.get_type_name() == "ConvolutionBackpropData" for op in model.get_ops())
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("backend", ["onnxruntime", "openvino"])
-def test_int8_is_calibrated_on_training_crops_and_close_to_fp32(trained, backend):
+@pytest.mark.parametrize("backend, upsampling", [("onnxruntime", "transposed"), ("openvino", "transposed"),
+                                                 ("openvino", "subpixel")])
+def test_int8_is_calibrated_on_training_crops_and_close_to_fp32(trained, backend, upsampling):
     path, data = trained
     x, _ = room_batch(4, seed=8)
-    ref = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend=backend, precision="fp32"))
+    ref = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend=backend, precision="fp32",
+                                                                               upsampling="transposed"))
     q = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(
-        backend=backend, precision="int8", calibration_root=str(data), calibration_crops=8))
+        backend=backend, precision="int8", calibration_root=str(data), calibration_crops=8, upsampling=upsampling))
     assert q.runtime.label == f"{backend}.int8"
     assert quantise_ops(q.runtime) > 10
+    n_up = sum(isinstance(m, nn.ConvTranspose2d) for m in build_model(CFG).modules())
+    assert transposed_convs(q.runtime) == (n_up if upsampling == "transposed" else 0)
     p_ref, p_q = probs(ref, x), probs(q, x)
     assert 0 < np.abs(p_q - p_ref).mean() <= INT8_MEAN_TOL
     sure = np.abs(p_ref - 0.5) > 0.1
@@ -229,6 +248,7 @@ def test_model_that_does_not_export_is_a_clear_error(tmp_path, monkeypatch, back
     ({"backend": "torch", "precision": "int8"}, "predictor.backend=torch: precision int8 is not offered"),
     ({"precision": "fp8"}, "predictor.precision=fp8: expected one of"),
     ({"threads": 0}, "predictor.threads"),
+    ({"upsampling": "bilinear"}, "predictor.upsampling=bilinear: expected one of auto, transposed, subpixel"),
 ])
 def test_bad_settings_name_the_field(kw, needle):
     with pytest.raises(BackendError, match=needle):
@@ -249,6 +269,14 @@ def test_precision_and_threads_follow_capability(monkeypatch):
     assert choose_precision(DeploySettings(backend="onnxruntime")) == "int8"
     monkeypatch.setattr(dep, "int8_hardware", lambda: False)
     assert choose_precision(DeploySettings(backend="onnxruntime")) == "fp32"
+    for avx512, want in ((False, "subpixel"), (True, "transposed")):  # openvino int8 only (deploy docstring)
+        monkeypatch.setattr(hw, "avx512_core", lambda avx512=avx512: avx512)
+        assert choose_upsampling(DeploySettings(backend="openvino"), "int8") == want
+    monkeypatch.setattr(hw, "avx512_core", lambda: False)
+    assert choose_upsampling(DeploySettings(backend="openvino"), "fp32") == "transposed"
+    assert choose_upsampling(DeploySettings(backend="onnxruntime"), "int8") == "transposed"
+    assert choose_upsampling(DeploySettings(backend="openvino", upsampling="transposed"), "int8") == "transposed"
+    assert choose_upsampling(DeploySettings(upsampling="subpixel"), "fp32") == "subpixel"
     monkeypatch.setattr(dep, "usable_cores", lambda: 8)
     assert choose_threads(DeploySettings(workers=2)) == 4
     assert choose_threads(DeploySettings(workers=16)) == 1
@@ -261,7 +289,10 @@ def test_precision_and_threads_follow_capability(monkeypatch):
 def test_config_chooses_the_backend(compose, overrides, backend):
     cfg = compose("task=explore", "explorer=sensemap", *overrides)
     settings = DeploySettings.from_cfg(cfg.predictor, workers=int(cfg.task.workers))
-    assert (settings.backend, settings.precision, settings.workers) == (backend, "auto", 2)
+    assert (settings.backend, settings.precision, settings.workers, settings.upsampling) == (backend, "auto", 2, "auto")
+    again = DeploySettings.from_cfg(compose("task=explore", "explorer=sensemap", *overrides,
+                                            "predictor.upsampling=subpixel").predictor)
+    assert again.upsampling == "subpixel"
 
 
 @pytest.mark.slow
