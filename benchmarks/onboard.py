@@ -15,10 +15,11 @@ Per model, at 640² and at the demo input size (64², the ``experiment=demo`` cr
   (only where ``hardware.fast_bf16()``; elsewhere it is emulated, listed in ``skipped``),
   ``onnxruntime.fp32`` and ``onnxruntime.int8`` (static QDQ, calibrated on training crops),
   ``openvino.fp32``, ``openvino.bf16`` (where fast) and ``openvino.int8`` (NNCF, same crops), each with
-  ``predictor.upsampling=auto`` (``upsampling[_demo|_robot]`` says which form that chose per variant).
-* ``upsampling_ablation[_demo|_robot].<model>``: openvino int8 in both forms of the transposed convs,
-  ``transposed`` and ``subpixel`` (latency, CPU time, speedup, SSIM delta; the one ``auto`` did not choose
-  is timed in the same interleaved rounds as the rest, outside the tables), and ``auto``'s choice.
+  ``predictor.upsampling=auto`` and ``predictor.vit_layout=auto`` (``graph_form[_demo|_robot]`` says which
+  forms those chose per variant, as ``upsampling+vit_layout``).
+* ``form_ablation[_demo|_robot].<model>``: openvino int8 in all four graph forms (``transposed|subpixel`` ×
+  ``tokens|channels``: latency, CPU time, speedup, SSIM delta; the three that ``auto`` did not choose are
+  timed in the same interleaved rounds as the rest, outside the tables), and ``auto``'s choice.
 * ``speedup[_demo].<model>.<backend>.<precision>`` = fp32_eager latency / variant latency (same run),
   ``cpu_speedup...`` on thread CPU time.
 * ``ssim_delta[_demo]`` / ``iou_delta[_demo]``: SSIM and obstacle IoU on the unobserved pixels of the
@@ -179,15 +180,19 @@ def variants(model: torch.nn.Module, size: int, calib: np.ndarray, threads: int,
                                                calibration=calib)
         log.info("  %s.%s at %d ready in %.0f s", backend, precision, size, time.perf_counter() - t0)
     chosen = out.get("openvino.int8")
-    if chosen is not None:  # the form upsampling=auto did not choose: what that rule is worth here
-        other = "transposed" if chosen.upsampling == "subpixel" else "subpixel"
-        out[f"openvino.int8{ABLATION}{other}"] = deploy(model, size, DeploySettings(
-            backend="openvino", precision="int8", threads=threads, calibration_crops=len(calib), upsampling=other),
-            calibration=calib)
+    if chosen is not None:  # the graph forms upsampling/vit_layout=auto did not choose: what those rules are worth
+        for up, vit in FORMS:
+            if (up, vit) != (chosen.upsampling, chosen.vit_layout):
+                out[f"openvino.int8{ABLATION}{up}+{vit}"] = deploy(model, size, DeploySettings(
+                    backend="openvino", precision="int8", threads=threads, calibration_crops=len(calib),
+                    upsampling=up, vit_layout=vit), calibration=calib)
     return out
 
 
-#: marks a variant timed only for the upsampling ablation (``openvino.int8@transposed``), kept out of the tables
+#: every (upsampling, vit_layout) pair, timed for openvino int8 (``form_ablation``)
+FORMS = tuple((up, vit) for up in ("transposed", "subpixel") for vit in ("tokens", "channels"))
+#: marks a variant timed only for the graph-form ablation (``openvino.int8@transposed+tokens``), kept out of
+#: the tables
 ABLATION = "@"
 
 
@@ -200,6 +205,11 @@ def quality(fn, x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
                                              for i in range(len(x))])).float()
     xt, yt = torch.from_numpy(x), torch.from_numpy(y)
     return float(ssim(probs, yt)), confusion_counts(probs, yt, unobserved_mask(xt)).iou
+
+
+def form_of(fn) -> str:
+    """``upsampling+vit_layout`` of a deployed runtime (the plain eager model: as trained)."""
+    return f"{getattr(fn, 'upsampling', 'transposed')}+{getattr(fn, 'vit_layout', 'tokens')}"
 
 
 def bench_size(res: dict, name: str, model, size: int, calib, xq, yq, threads: int, repeats: int,
@@ -222,10 +232,9 @@ def bench_size(res: dict, name: str, model, size: int, calib, xq, yq, threads: i
     ref = t["torch.fp32_eager"]
     q_ref = quality(fns["torch.fp32"], xq, yq)
     for v, tv in t.items():
-        res.setdefault(f"upsampling{suffix}", {}).setdefault(name, {})[v.split(ABLATION)[0]] = getattr(
-            fns[v], "upsampling", "transposed")
         if ABLATION in v:
             continue
+        res.setdefault(f"graph_form{suffix}", {}).setdefault(name, {})[v] = form_of(fns[v])
         backend, precision = v.split(".", 1)
         for key, val in ((f"latency_ms{suffix}", tv.median_ms), (f"cpu_ms{suffix}", tv.cpu_best_ms),
                          (f"speedup{suffix}", ref.median_ms / tv.median_ms),
@@ -236,14 +245,13 @@ def bench_size(res: dict, name: str, model, size: int, calib, xq, yq, threads: i
             res.setdefault(key, {}).setdefault(name, {}).setdefault(backend, {})[precision] = round(val, 5)
         res.setdefault(f"max_abs_logit_diff{suffix}", {}).setdefault(name, {})[v] = round(
             float(np.abs(tv.last - ref.last).max()), 6)
-    ablation = [v for v in t if ABLATION in v]
-    for v in ablation:  # both forms of openvino int8, timed in the same interleaved run
-        forms = {fns[k].upsampling: k for k in (v.split(ABLATION)[0], v)}
-        res.setdefault(f"upsampling_ablation{suffix}", {})[name] = {
-            form: {"latency_ms": round(t[k].median_ms, 3), "cpu_ms": round(t[k].cpu_best_ms, 3),
-                   "speedup": round(ref.median_ms / t[k].median_ms, 3),
-                   "ssim_delta": round(quality(fns[k], xq, yq)[0] - q_ref[0], 5)}
-            for form, k in sorted(forms.items())} | {"auto": fns[v.split(ABLATION)[0]].upsampling}
+    forms = {form_of(fns[v]): v for v in t if v == "openvino.int8" or ABLATION in v}
+    if len(forms) > 1:  # openvino int8 in every graph form, timed in the same interleaved rounds
+        res.setdefault(f"form_ablation{suffix}", {})[name] = {
+            form: {"latency_ms": round(t[v].median_ms, 3), "cpu_ms": round(t[v].cpu_best_ms, 3),
+                   "speedup": round(ref.median_ms / t[v].median_ms, 3),
+                   "ssim_delta": round(quality(fns[v], xq, yq)[0] - q_ref[0], 5)}
+            for form, v in sorted(forms.items())} | {"auto": form_of(fns["openvino.int8"])}
     res.setdefault(f"quality_fp32{suffix}", {})[name] = {"ssim": round(q_ref[0], 5), "iou_unobserved": round(q_ref[1], 5),
                                                          "test_crops": len(xq)}
     res.setdefault("timing", {})[f"{name}{suffix or '_640'}"] = settings(t)

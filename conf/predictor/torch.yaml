@@ -28,3 +28,7 @@ calibration_root: null
 # depth-to-space, the same function) | auto: subpixel for openvino int8 on CPUs without AVX-512, where
 # OpenVINO would run most of them in fp32; else transposed (sensemap_bench/models/subpixel.py)
 upsampling: auto
+# the layout SenseMapNet's transformer runs in: tokens (as trained) | channels (linear layers as 1x1 convs
+# on the token grid, the same function) | auto: channels for openvino int8 on CPUs without VNNI/AMX, where
+# OpenVINO's int8 linear layers are a slow legacy GEMM; else tokens (sensemap_bench/models/vit_channels_first.py)
+vit_layout: auto

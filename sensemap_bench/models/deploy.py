@@ -20,6 +20,12 @@ plugin would run most of them in fp32 (measured on a 2-core AMD EPYC, AVX2, one 
 SenseMapNet 0.62 -> 0.52-0.55 s), else transposed (on the AVX-512 Xeon the CRD-ordered sub-pixel form
 measured slower).
 
+``predictor.vit_layout``: ``tokens`` runs SenseMapNet's transformer on B×N×D tokens as trained,
+``channels`` on B×D×gh×gw maps with its linear layers as 1×1 convs (``vit_channels_first``: the same
+function); ``auto`` = channels for openvino int8 on CPUs without int8 dot-product instructions, where
+the plugin's int8 FullyConnected is a legacy GEMM at under half its 1×1 int8 conv speed (same AMD
+machine: the branch's linear layers 85 -> 30 ms), else tokens.
+
 ``auto`` picks int8 only where :data:`INT8_AUTO` says the benchmark measured it faster *and* as good
 (``benchmarks/onboard.py``); bf16 on onnxruntime is not offered (no bf16 CPU kernels for convs). On
 openvino int8 is chosen explicitly (``predictor.precision=int8``): it needs calibration crops.
@@ -50,6 +56,7 @@ log = logging.getLogger(__name__)
 BACKENDS = ("torch", "onnxruntime", "openvino")
 PRECISIONS = ("auto", "fp32", "bf16", "int8")
 UPSAMPLING = ("auto", "transposed", "subpixel")
+VIT_LAYOUTS = ("auto", "tokens", "channels")
 SUPPORTED = {"torch": ("fp32", "bf16"), "onnxruntime": ("fp32", "int8"), "openvino": ("fp32", "bf16", "int8")}
 #: ``auto`` on onnxruntime picks int8 (on CPUs with int8 dot-product instructions) when this is true.
 #: False: measured only on a CPU without them (2-core Xeon, AVX-512, no VNNI/AMX), where static int8
@@ -78,6 +85,8 @@ class DeploySettings:
     calibration_root: str | None = None
     #: how 2×2 stride-2 transposed convolutions run: auto | transposed | subpixel (module docstring)
     upsampling: str = "auto"
+    #: the layout SenseMapNet's transformer runs in: auto | tokens | channels (module docstring)
+    vit_layout: str = "auto"
 
     def __post_init__(self):
         if self.backend not in BACKENDS:
@@ -89,6 +98,8 @@ class DeploySettings:
                                f"(choose from auto, {', '.join(SUPPORTED[self.backend])})")
         if self.upsampling not in UPSAMPLING:
             raise BackendError(f"predictor.upsampling={self.upsampling}: expected one of {', '.join(UPSAMPLING)}")
+        if self.vit_layout not in VIT_LAYOUTS:
+            raise BackendError(f"predictor.vit_layout={self.vit_layout}: expected one of {', '.join(VIT_LAYOUTS)}")
         if self.threads is not None and int(self.threads) < 1:
             raise BackendError(f"predictor.threads: expected >= 1 or null, got {self.threads}")
 
@@ -103,7 +114,7 @@ class DeploySettings:
                               threads=None if threads is None else int(threads), workers=int(workers),
                               calibration_crops=int(get("calibration_crops", 32)),
                               calibration_root=None if get("calibration_root") is None else str(get("calibration_root")),
-                              upsampling=str(get("upsampling", "auto")))
+                              upsampling=str(get("upsampling", "auto")), vit_layout=str(get("vit_layout", "auto")))
 
 
 def usable_cores() -> int:
@@ -147,6 +158,14 @@ def choose_upsampling(settings: DeploySettings, precision: str) -> str:
     return "subpixel" if settings.backend == "openvino" and precision == "int8" and not avx512_core() else "transposed"
 
 
+def choose_vit_layout(settings: DeploySettings, precision: str) -> str:
+    """``auto`` resolved by capability for the resolved ``precision`` (module docstring); an explicit
+    choice is kept."""
+    if settings.vit_layout != "auto":
+        return settings.vit_layout
+    return "channels" if settings.backend == "openvino" and precision == "int8" and not int8_hardware() else "tokens"
+
+
 # --------------------------------------------------------------------------- runtimes
 
 
@@ -160,6 +179,8 @@ class Runtime(abc.ABC):
     input_size: tuple[int, int]
     #: the form the transposed convolutions run in (``DeploySettings.upsampling``, resolved)
     upsampling: str = "transposed"
+    #: the layout SenseMapNet's transformer runs in (``DeploySettings.vit_layout``, resolved)
+    vit_layout: str = "tokens"
 
     @abc.abstractmethod
     def __call__(self, x: np.ndarray) -> np.ndarray:
@@ -369,20 +390,26 @@ def deploy(model: nn.Module, size: int | tuple[int, int], settings: DeploySettin
     size = (size, size) if isinstance(size, int) else tuple(int(s) for s in size)
     precision = choose_precision(settings)
     threads = choose_threads(settings)
-    upsampling = choose_upsampling(settings, precision)
-    runtime = _runtime(_upsampling_form(model, upsampling), size, settings, precision, threads, calibration, device)
-    runtime.upsampling = upsampling
+    upsampling, vit_layout = choose_upsampling(settings, precision), choose_vit_layout(settings, precision)
+    form = _graph_form(model, upsampling, vit_layout)
+    runtime = _runtime(form, size, settings, precision, threads, calibration, device)
+    runtime.upsampling, runtime.vit_layout = upsampling, vit_layout
     return runtime
 
 
-def _upsampling_form(model: nn.Module, upsampling: str) -> nn.Module:
-    if upsampling != "subpixel":
-        return model
-    from sensemap_bench.models.subpixel import to_subpixel
+def _graph_form(model: nn.Module, upsampling: str, vit_layout: str) -> nn.Module:
+    """``model`` rewritten into the chosen forms (each computes the same function as the model)."""
+    if vit_layout == "channels":
+        from sensemap_bench.models.vit_channels_first import to_channels_first_vit
 
-    form, converted = to_subpixel(model)
-    log.info("upsampling=subpixel: %d transposed convolutions as 1x1 conv + depth-to-space", converted)
-    return form
+        model, layers = to_channels_first_vit(model)
+        log.info("vit_layout=channels: %d transformer layers on channel-first maps", layers)
+    if upsampling == "subpixel":
+        from sensemap_bench.models.subpixel import to_subpixel
+
+        model, converted = to_subpixel(model)
+        log.info("upsampling=subpixel: %d transposed convolutions as 1x1 conv + depth-to-space", converted)
+    return model
 
 
 def _runtime(model: nn.Module, size: tuple[int, int], settings: DeploySettings, precision: str, threads: int,
@@ -435,5 +462,6 @@ class DeployedModel(nn.Module):
         return torch.from_numpy(self.runtime(x.detach().cpu().float().numpy()))
 
 
-__all__ = ["BACKENDS", "UPSAMPLING", "BackendError", "DeploySettings", "DeployedModel", "Runtime", "calibration_crops",
-           "choose_precision", "choose_threads", "choose_upsampling", "deploy", "exported", "quantised"]
+__all__ = ["BACKENDS", "UPSAMPLING", "VIT_LAYOUTS", "BackendError", "DeploySettings", "DeployedModel", "Runtime",
+           "calibration_crops", "choose_precision", "choose_threads", "choose_upsampling", "choose_vit_layout", "deploy",
+           "exported", "quantised"]

@@ -12,6 +12,7 @@ is involved, so a prepared model still exports and runs anywhere.
 from __future__ import annotations
 
 import copy
+import functools
 
 import torch
 import torch.nn.functional as F
@@ -43,6 +44,13 @@ def fold_into_sum(bn: nn.BatchNorm2d, convs: list[nn.Conv2d | nn.ConvTranspose2d
 
 def _onednn_pointwise_available() -> bool:
     return torch.backends.mkldnn.is_available() and hasattr(torch.ops.mkldnn, "_convolution_pointwise")
+
+
+@functools.lru_cache(maxsize=1)
+def _onednn_bf16_available() -> bool:
+    """oneDNN's bf16 convolutions need AVX-512 (BW/VL/DQ) or AVX-NE-CONVERT; on a plain AVX2 CPU the fused
+    kernel refuses bf16, while the plain ops still run it (slowly)."""
+    return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
 
 
 class ConvReLU(nn.Module):
@@ -87,7 +95,7 @@ class ConvReLU(nn.Module):
         if not fast:
             return self._plain(x)
         dtype = torch.get_autocast_dtype("cpu") if torch.is_autocast_enabled("cpu") else x.dtype
-        if dtype not in (torch.float32, torch.bfloat16):
+        if dtype not in (torch.float32, torch.bfloat16) or (dtype == torch.bfloat16 and not _onednn_bf16_available()):
             return self._plain(x)
         w, b = self._weights(dtype)
         c = self.conv

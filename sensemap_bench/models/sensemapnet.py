@@ -104,6 +104,9 @@ class SenseMapNet(MapPredictor):
     32 for Large). ``embed_dim``/``num_heads``/``mlp_dim`` ``None`` = derived from ``base``
     (12·base, embed/64, 6·embed); ``max_width`` caps the conv widths (``None``: no cap)."""
 
+    #: the ViT branch's layers work on B×D×gh×gw maps (set by ``vit_channels_first.to_channels_first_vit``)
+    channels_first_vit: bool = False
+
     def __init__(
         self,
         in_channels: int = 3,
@@ -200,17 +203,21 @@ class SenseMapNet(MapPredictor):
         return pos
 
     def transformer_parts(self, x: torch.Tensor) -> list[torch.Tensor]:
-        """The four parts as B×D×H/32×W/32 maps (after layers 2, 4, 6, 8), shallow to deep."""
+        """The four parts as B×D×H/32×W/32 maps (after layers 2, 4, 6, 8), shallow to deep. The layers
+        see B×N×D tokens, or B×D×gh×gw maps where ``channels_first_vit`` (a deployed form,
+        ``vit_channels_first.py``)."""
         t = self.patch_embed(x)
         b, d, gh, gw = t.shape
-        t = (t + self.position_embedding(gh, gw).to(t.dtype)).flatten(2).transpose(1, 2)
+        t = t + self.position_embedding(gh, gw).to(t.dtype)
+        if not self.channels_first_vit:
+            t = t.flatten(2).transpose(1, 2)
         parts = []
         k = 0
         for i, layer in enumerate(self.layers, start=1):
             t = layer(t)
             if i == self.part_layers[k]:
                 p = self.part_norms[k](t)
-                parts.append(p.transpose(1, 2).reshape(b, d, gh, gw))
+                parts.append(p if self.channels_first_vit else p.transpose(1, 2).reshape(b, d, gh, gw))
                 k += 1
         return parts
 

@@ -8,6 +8,7 @@ where fp32 is not in doubt (|p - 0.5| > 0.1; the briefly trained model leaves ma
 
 from __future__ import annotations
 
+import collections
 import sys
 
 import numpy as np
@@ -27,6 +28,7 @@ from sensemap_bench.models.deploy import (
     choose_precision,
     choose_threads,
     choose_upsampling,
+    choose_vit_layout,
     deploy,
     exported,
 )
@@ -87,17 +89,18 @@ def probs(pred, x: np.ndarray) -> np.ndarray:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("backend, upsampling", [("onnxruntime", "transposed"), ("openvino", "transposed"),
-                                                 ("openvino", "subpixel"), ("torch", "subpixel")])
-def test_torch_and_exported_backends_agree_on_a_trained_checkpoint(trained, backend, upsampling):
+@pytest.mark.parametrize("backend, upsampling, vit_layout", [
+    ("onnxruntime", "transposed", "tokens"), ("openvino", "transposed", "tokens"), ("openvino", "subpixel", "channels"),
+    ("torch", "subpixel", "channels")])
+def test_torch_and_exported_backends_agree_on_a_trained_checkpoint(trained, backend, upsampling, vit_layout):
     path, _ = trained
     x, _ = room_batch(4, seed=7)
-    ref = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend="torch", precision="fp32",
-                                                                               upsampling="transposed"))
-    ort = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend=backend, precision="fp32",
-                                                                               upsampling=upsampling))
+    ref = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(
+        backend="torch", precision="fp32", upsampling="transposed", vit_layout="tokens"))
+    ort = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(
+        backend=backend, precision="fp32", upsampling=upsampling, vit_layout=vit_layout))
     assert (ref.runtime.label, ort.runtime.label) == ("torch.fp32", f"{backend}.fp32")
-    assert (ref.runtime.upsampling, ort.runtime.upsampling) == ("transposed", upsampling)
+    assert (ort.runtime.upsampling, ort.runtime.vit_layout) == (upsampling, vit_layout)
     p_ref, p_ort = probs(ref, x), probs(ort, x)
     assert p_ref.std() > 0.05  # trained: not a constant map
     assert np.abs(p_ort - p_ref).max() <= FP32_TOL
@@ -115,30 +118,33 @@ def quantise_ops(runtime) -> int:
     return sum(op.get_type_name() == "FakeQuantize" for op in ov.Core().read_model(str(runtime.path)).get_ops())
 
 
-def transposed_convs(runtime) -> int:
-    """How many transposed convolutions the runtime's graph holds (ONNX or OpenVINO IR)."""
+def graph_ops(runtime) -> collections.Counter:
+    """How many nodes of each type the runtime's graph holds (ONNX, or OpenVINO IR op types)."""
     if runtime.path.suffix == ".onnx":
-        return sum(n.op_type == "ConvTranspose" for n in onnx.load(str(runtime.path)).graph.node)
+        return collections.Counter(n.op_type for n in onnx.load(str(runtime.path)).graph.node)
     import openvino as ov
 
-    model = ov.Core().read_model(str(runtime.path))
-    return sum(op.get_type_name() == "ConvolutionBackpropData" for op in model.get_ops())
+    return collections.Counter(op.get_type_name() for op in ov.Core().read_model(str(runtime.path)).get_ops())
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("backend, upsampling", [("onnxruntime", "transposed"), ("openvino", "transposed"),
-                                                 ("openvino", "subpixel")])
-def test_int8_is_calibrated_on_training_crops_and_close_to_fp32(trained, backend, upsampling):
+@pytest.mark.parametrize("backend, upsampling, vit_layout", [
+    ("onnxruntime", "transposed", "tokens"), ("openvino", "transposed", "tokens"), ("openvino", "subpixel", "channels")])
+def test_int8_is_calibrated_on_training_crops_and_close_to_fp32(trained, backend, upsampling, vit_layout):
     path, data = trained
     x, _ = room_batch(4, seed=8)
-    ref = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(backend=backend, precision="fp32",
-                                                                               upsampling="transposed"))
+    ref = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(
+        backend=backend, precision="fp32", upsampling="transposed", vit_layout="tokens"))
     q = load_predictor(checkpoint=path, model_cfg=CFG, deploy=DeploySettings(
-        backend=backend, precision="int8", calibration_root=str(data), calibration_crops=8, upsampling=upsampling))
+        backend=backend, precision="int8", calibration_root=str(data), calibration_crops=8, upsampling=upsampling,
+        vit_layout=vit_layout))
     assert q.runtime.label == f"{backend}.int8"
     assert quantise_ops(q.runtime) > 10
+    ops = graph_ops(q.runtime)
     n_up = sum(isinstance(m, nn.ConvTranspose2d) for m in build_model(CFG).modules())
-    assert transposed_convs(q.runtime) == (n_up if upsampling == "transposed" else 0)
+    assert ops["ConvTranspose"] + ops["ConvolutionBackpropData"] == (n_up if upsampling == "transposed" else 0)
+    if vit_layout == "channels":  # only the two attention products a layer stay matrix products
+        assert ops["MatMul"] == 2 * CFG["depth"] and ops["Gemm"] == 0
     p_ref, p_q = probs(ref, x), probs(q, x)
     assert 0 < np.abs(p_q - p_ref).mean() <= INT8_MEAN_TOL
     sure = np.abs(p_ref - 0.5) > 0.1
@@ -249,6 +255,7 @@ def test_model_that_does_not_export_is_a_clear_error(tmp_path, monkeypatch, back
     ({"precision": "fp8"}, "predictor.precision=fp8: expected one of"),
     ({"threads": 0}, "predictor.threads"),
     ({"upsampling": "bilinear"}, "predictor.upsampling=bilinear: expected one of auto, transposed, subpixel"),
+    ({"vit_layout": "nhwc"}, "predictor.vit_layout=nhwc: expected one of auto, tokens, channels"),
 ])
 def test_bad_settings_name_the_field(kw, needle):
     with pytest.raises(BackendError, match=needle):
@@ -277,6 +284,14 @@ def test_precision_and_threads_follow_capability(monkeypatch):
     assert choose_upsampling(DeploySettings(backend="onnxruntime"), "int8") == "transposed"
     assert choose_upsampling(DeploySettings(backend="openvino", upsampling="transposed"), "int8") == "transposed"
     assert choose_upsampling(DeploySettings(upsampling="subpixel"), "fp32") == "subpixel"
+    for vnni, want in ((False, "channels"), (True, "tokens")):  # openvino int8 only (deploy docstring)
+        monkeypatch.setattr(dep, "int8_hardware", lambda vnni=vnni: vnni)
+        assert choose_vit_layout(DeploySettings(backend="openvino"), "int8") == want
+    monkeypatch.setattr(dep, "int8_hardware", lambda: False)
+    assert choose_vit_layout(DeploySettings(backend="openvino"), "fp32") == "tokens"
+    assert choose_vit_layout(DeploySettings(backend="onnxruntime"), "int8") == "tokens"
+    assert choose_vit_layout(DeploySettings(backend="openvino", vit_layout="tokens"), "int8") == "tokens"
+    assert choose_vit_layout(DeploySettings(vit_layout="channels"), "fp32") == "channels"
     monkeypatch.setattr(dep, "usable_cores", lambda: 8)
     assert choose_threads(DeploySettings(workers=2)) == 4
     assert choose_threads(DeploySettings(workers=16)) == 1
@@ -289,10 +304,11 @@ def test_precision_and_threads_follow_capability(monkeypatch):
 def test_config_chooses_the_backend(compose, overrides, backend):
     cfg = compose("task=explore", "explorer=sensemap", *overrides)
     settings = DeploySettings.from_cfg(cfg.predictor, workers=int(cfg.task.workers))
-    assert (settings.backend, settings.precision, settings.workers, settings.upsampling) == (backend, "auto", 2, "auto")
+    assert (settings.backend, settings.precision, settings.workers) == (backend, "auto", 2)
+    assert (settings.upsampling, settings.vit_layout) == ("auto", "auto")
     again = DeploySettings.from_cfg(compose("task=explore", "explorer=sensemap", *overrides,
-                                            "predictor.upsampling=subpixel").predictor)
-    assert again.upsampling == "subpixel"
+                                            "predictor.upsampling=subpixel", "predictor.vit_layout=channels").predictor)
+    assert (again.upsampling, again.vit_layout) == ("subpixel", "channels")
 
 
 @pytest.mark.slow

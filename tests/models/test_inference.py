@@ -60,7 +60,8 @@ def test_lama_fold_keeps_outputs_with_trained_like_batchnorm(models):
 def test_fused_conv_relu_matches_plain_ops_and_falls_back_for_autograd(models):
     model = models["sensemapnet"].eval()
     randomise_bn(model, seed=7)
-    plain = fold_batchnorm(model)
+    # the same memory format as the fused model: where oneDNN has no bf16 (plain AVX2) ConvReLU runs these ops
+    plain = fold_batchnorm(model).to(memory_format=torch.channels_last)
     fused = prepare_for_inference(model)
     assert sum(isinstance(m, ConvReLU) for m in fused.modules()) > 20
     x = one_hot_batch(1, 64, 64, seed=8).contiguous(memory_format=torch.channels_last)

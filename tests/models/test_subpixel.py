@@ -59,7 +59,7 @@ def test_models_compute_the_same_in_subpixel_form(models, name):
 
 
 def test_lama_fourier_keeps_its_padded_transposed_convs(models):
-    model = models["lama_fourier"].eval()
+    model = copy.deepcopy(models["lama_fourier"]).eval()
     form, converted = to_subpixel(model)
     assert converted == 0
     x = one_hot_batch(1, 64, 64)
