@@ -15,10 +15,11 @@ Backends:
 
 ``predictor.upsampling``: ``transposed`` runs the 2×2 stride-2 transposed convolutions as they are,
 ``subpixel`` as a 1×1 conv + depth-to-space (``subpixel.to_subpixel``: the same function, another graph);
-``auto`` = subpixel for openvino int8 on CPUs without AVX-512 (``hardware.avx512_core()``), where the
-plugin would run most of them in fp32 (measured on a 2-core AMD EPYC, AVX2, one thread, 640²: int8
-SenseMapNet 0.62 -> 0.52-0.55 s), else transposed (on the AVX-512 Xeon the CRD-ordered sub-pixel form
-measured slower).
+``auto`` = subpixel for openvino int8 on CPUs without AVX-512 (``hardware.avx512_core()``) when, at
+the deployed input size, some transposed conv is over the plugin's int8 limit and would run in fp32
+(measured on a 2-core AMD EPYC, AVX2, one thread, int8 SenseMapNet: 640² 603 -> 542 ms; at 64², where
+none is over it, the extra shuffles cost 7.2 -> 7.7 ms); else transposed (on the AVX-512 Xeon, where
+the plugin runs them in int8, the CRD-ordered sub-pixel form measured slower).
 
 ``predictor.vit_layout``: ``tokens`` runs SenseMapNet's transformer on B×N×D tokens as trained,
 ``channels`` on B×D×gh×gw maps with its linear layers as 1×1 convs (``vit_channels_first``: the same
@@ -148,14 +149,18 @@ def choose_precision(settings: DeploySettings) -> str:
     return "int8" if INT8_AUTO and int8_hardware() else "fp32"
 
 
-def choose_upsampling(settings: DeploySettings, precision: str) -> str:
-    """``auto`` resolved by capability for the resolved ``precision`` (module docstring); an explicit
-    choice is kept."""
+def choose_upsampling(settings: DeploySettings, precision: str, loads: Callable[[], list[int]] = list) -> str:
+    """``auto`` resolved by capability for the resolved ``precision`` (module docstring), with
+    ``loads()`` the ``C_in² × output pixels`` of the model's transposed convs at the deployed size
+    (``subpixel.transposed_conv_loads``, asked only when it decides); an explicit choice is kept."""
     if settings.upsampling != "auto":
         return settings.upsampling
     from sensemap_bench.hardware import avx512_core
+    from sensemap_bench.models.subpixel import OPENVINO_INT8_DECONV_LIMIT
 
-    return "subpixel" if settings.backend == "openvino" and precision == "int8" and not avx512_core() else "transposed"
+    if settings.backend != "openvino" or precision != "int8" or avx512_core():
+        return "transposed"
+    return "subpixel" if max(loads(), default=0) > OPENVINO_INT8_DECONV_LIMIT else "transposed"
 
 
 def choose_vit_layout(settings: DeploySettings, precision: str) -> str:
@@ -390,7 +395,10 @@ def deploy(model: nn.Module, size: int | tuple[int, int], settings: DeploySettin
     size = (size, size) if isinstance(size, int) else tuple(int(s) for s in size)
     precision = choose_precision(settings)
     threads = choose_threads(settings)
-    upsampling, vit_layout = choose_upsampling(settings, precision), choose_vit_layout(settings, precision)
+    from sensemap_bench.models.subpixel import transposed_conv_loads
+
+    upsampling = choose_upsampling(settings, precision, lambda: transposed_conv_loads(model, size))
+    vit_layout = choose_vit_layout(settings, precision)
     form = _graph_form(model, upsampling, vit_layout)
     runtime = _runtime(form, size, settings, precision, threads, calibration, device)
     runtime.upsampling, runtime.vit_layout = upsampling, vit_layout

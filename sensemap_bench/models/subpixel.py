@@ -4,9 +4,9 @@ Why: a ``ConvTranspose2d(k=2, s=2)`` writes each input pixel's ``C_out×2×2`` b
 it equals a 1×1 convolution to ``4·C_out`` channels followed by a depth-to-space shuffle. The two forms
 compute the same function (exact up to float rounding), but engines treat them differently: on CPUs
 without AVX-512 (``hardware.avx512_core()`` false), OpenVINO's CPU plugin runs a transposed conv in
-int8 only while ``C_in² × output pixels <= 2**26`` and otherwise falls back to fp32 with the int8
-input converted first, which is most of SenseMapNet's up-path at 640². The 1×1 conv always runs
-in int8. The ReLU that follows (after the folded batch norm) is applied before the shuffle, which it
+int8 only while ``C_in² × output pixels <= 2**26`` (:data:`OPENVINO_INT8_DECONV_LIMIT`) and otherwise
+falls back to fp32 with the int8 input converted first, which is 8 of SenseMapNet's 11 at 640² and
+none at 64². The 1×1 conv always runs in int8. The ReLU that follows (after the folded batch norm) is applied before the shuffle, which it
 commutes with, so the shuffle moves uint8 values. The shuffle is in DCR order (output phase major, then
 channel); OpenVINO fuses the view/permute/reshape into one DepthToSpace, and in DCR order that
 DepthToSpace copies whole channel blocks. In CRD order (``F.pixel_shuffle``) it measured about 2.5×
@@ -14,6 +14,8 @@ slower.
 """
 
 from __future__ import annotations
+
+import copy
 
 import torch
 import torch.nn.functional as F
@@ -57,6 +59,28 @@ class SubpixelUp(nn.Module):
         return y.reshape(n, self.out_channels, 2 * h, 2 * w)
 
 
+#: OpenVINO's CPU plugin runs a transposed conv in int8 on a CPU without AVX-512 only while
+#: C_in² × output pixels stays at or under this (its ``Deconvolution::canBeExecutedInInt8``)
+OPENVINO_INT8_DECONV_LIMIT = 2**26
+
+
+def transposed_conv_loads(model: nn.Module, size: tuple[int, int]) -> list[int]:
+    """``C_in² × output pixels`` of every convertible transposed conv for a batch-1 ``size`` input,
+    found by a shape-only pass of a copy on the meta device (no weights or activations allocated)."""
+    meta = copy.deepcopy(model).eval().to("meta")
+    loads: list[int] = []
+
+    def record(module: nn.Module, _inputs, output: torch.Tensor) -> None:
+        loads.append(module.in_channels**2 * output.shape[-2] * output.shape[-1])
+
+    for m in meta.modules():
+        if convertible(m):
+            m.register_forward_hook(record)
+    with torch.no_grad():
+        meta(torch.zeros(1, getattr(model, "in_channels", 3), *size, device="meta"))
+    return loads
+
+
 def to_subpixel(model: nn.Module) -> tuple[nn.Module, int]:
     """An eval-mode, batch-norm-folded copy of ``model`` in which every convertible transposed conv is a
     :class:`SubpixelUp`, and how many were converted. Inside an ``nn.Sequential`` it takes the ReLU
@@ -79,4 +103,4 @@ def to_subpixel(model: nn.Module) -> tuple[nn.Module, int]:
     return model, converted
 
 
-__all__ = ["SubpixelUp", "convertible", "to_subpixel"]
+__all__ = ["OPENVINO_INT8_DECONV_LIMIT", "SubpixelUp", "convertible", "to_subpixel", "transposed_conv_loads"]

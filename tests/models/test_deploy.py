@@ -276,13 +276,14 @@ def test_precision_and_threads_follow_capability(monkeypatch):
     assert choose_precision(DeploySettings(backend="onnxruntime")) == "int8"
     monkeypatch.setattr(dep, "int8_hardware", lambda: False)
     assert choose_precision(DeploySettings(backend="onnxruntime")) == "fp32"
-    for avx512, want in ((False, "subpixel"), (True, "transposed")):  # openvino int8 only (deploy docstring)
+    over, under = (lambda: [2**26, 2**26 + 1]), (lambda: [2**26])  # the plugin's int8 limit (subpixel.py)
+    for avx512, loads, want in ((False, over, "subpixel"), (False, under, "transposed"), (True, over, "transposed")):
         monkeypatch.setattr(hw, "avx512_core", lambda avx512=avx512: avx512)
-        assert choose_upsampling(DeploySettings(backend="openvino"), "int8") == want
+        assert choose_upsampling(DeploySettings(backend="openvino"), "int8", loads) == want
     monkeypatch.setattr(hw, "avx512_core", lambda: False)
-    assert choose_upsampling(DeploySettings(backend="openvino"), "fp32") == "transposed"
-    assert choose_upsampling(DeploySettings(backend="onnxruntime"), "int8") == "transposed"
-    assert choose_upsampling(DeploySettings(backend="openvino", upsampling="transposed"), "int8") == "transposed"
+    assert choose_upsampling(DeploySettings(backend="openvino"), "fp32", over) == "transposed"
+    assert choose_upsampling(DeploySettings(backend="onnxruntime"), "int8", over) == "transposed"
+    assert choose_upsampling(DeploySettings(backend="openvino", upsampling="transposed"), "int8", over) == "transposed"
     assert choose_upsampling(DeploySettings(upsampling="subpixel"), "fp32") == "subpixel"
     for vnni, want in ((False, "channels"), (True, "tokens")):  # openvino int8 only (deploy docstring)
         monkeypatch.setattr(dep, "int8_hardware", lambda vnni=vnni: vnni)

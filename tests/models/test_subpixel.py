@@ -12,7 +12,7 @@ import torch
 from torch import nn
 
 from sensemap_bench.models.export import export_onnx
-from sensemap_bench.models.subpixel import SubpixelUp, convertible, to_subpixel
+from sensemap_bench.models.subpixel import SubpixelUp, convertible, to_subpixel, transposed_conv_loads
 from tests.helpers.models import one_hot_batch, randomise_bn
 
 TOL = 1e-5  # float rounding only: the two forms sum the same products in another order
@@ -78,3 +78,13 @@ def test_subpixel_export_has_depth_to_space_and_no_transposed_convs(models, tmp_
     model = ov.Core().compile_model(str(tmp_path / "m.onnx"), "CPU").get_runtime_model()
     kinds = collections.Counter(op.get_rt_info()["layerType"].astype(str) for op in model.get_ordered_ops())
     assert kinds["DepthToSpace"] == sum(isinstance(m, nn.ConvTranspose2d) for m in models["sensemapnet"].modules())
+
+
+def test_loads_are_found_without_running_the_model(models):
+    model = models["sensemapnet"]  # widths 4..64, four transformer parts: 11 up-convs
+    loads = transposed_conv_loads(model, (64, 64))
+    ups = [m for m in model.modules() if isinstance(m, nn.ConvTranspose2d)]
+    assert len(loads) == len(ups)
+    # the decoder's last up-conv: C_in = 2·base channels into the full 64×64 map
+    assert (2 * 4) ** 2 * 64 * 64 in loads
+    assert transposed_conv_loads(model, (128, 128)) == [4 * v for v in loads]  # 4× the pixels
