@@ -25,8 +25,9 @@ threads: null
 calibration_crops: 32
 calibration_root: null
 # how the 2x2 stride-2 transposed convolutions run: transposed (as trained) | subpixel (1x1 conv +
-# depth-to-space, the same function) | auto: subpixel for openvino int8 on CPUs without AVX-512, where
-# OpenVINO would run most of them in fp32; else transposed (sensemap_bench/models/subpixel.py)
+# depth-to-space, the same function) | auto: subpixel for openvino int8 on CPUs without AVX-512 when, at
+# the input size, OpenVINO would run some of them in fp32 (640: yes, 64: no); else transposed
+# (sensemap_bench/models/subpixel.py)
 upsampling: auto
 # the layout SenseMapNet's transformer runs in: tokens (as trained) | channels (linear layers as 1x1 convs
 # on the token grid, the same function) | auto: channels for openvino int8 on CPUs without VNNI/AMX, where
