@@ -5,7 +5,10 @@ onnxruntime int8 kernels barely beat fp32, while OpenVINO's oneDNN int8 convolut
 based) still run about twice fp32's speed; SenseMapNet at 640² is ~85 % 3×3 convolutions, so int8
 there is the fastest form: measured on a 2-core Xeon (AVX-512, no VNNI/AMX), one thread, 640²,
 int8 ran 2.7-3.0x faster than torch fp32 eager (wall medians; 2.8x on thread CPU time), fp32 2.0x,
-SSIM within 0.0002 of fp32 (benchmarks/onboard.py).
+SSIM within 0.0002 of fp32 (benchmarks/onboard.py). On a 2-core AMD EPYC (AVX2 only), where the
+plugin's int8 transposed convs and FullyConnected are slow paths, int8 in the sub-pixel and
+channel-first graph forms (``predictor.upsampling`` / ``predictor.vit_layout``, chosen there by
+``auto``) ran 3.0-3.1x faster than eager at one thread and 3.5-3.8x at two; as trained, 2.5-2.8x.
 
 * fp32: ``INFERENCE_PRECISION_HINT=f32`` set explicitly (the plugin would pick bf16 on its own
   wherever the CPU has bf16 instructions), ``PERFORMANCE_HINT=LATENCY``, one stream, and
