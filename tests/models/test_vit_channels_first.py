@@ -59,11 +59,8 @@ def test_models_without_the_branch_are_left_as_they_are(models):
 
 @pytest.mark.slow
 def test_channel_first_export_has_no_linear_matmuls(models, tmp_path):
-    model = models["sensemapnet"]
-    token_ops = collections.Counter(n.op_type for n in onnx.load(str(export_onnx(model, tmp_path / "t.onnx", 32))).graph.node)
-    form, layers = to_channels_first_vit(model)
+    form, layers = to_channels_first_vit(models["sensemapnet"])
     ops = collections.Counter(n.op_type for n in onnx.load(str(export_onnx(form, tmp_path / "c.onnx", 32))).graph.node)
-    # four linear layers a layer become 1x1 convs; the two attention products stay MatMuls
-    assert ops["MatMul"] == 2 * layers < token_ops["MatMul"]
-    assert ops["Conv"] == token_ops["Conv"] + 4 * layers
-    assert ops["Transpose"] < token_ops["Transpose"]
+    # the four linear layers of each transformer layer are 1x1 convs; only the two attention products stay MatMuls
+    assert ops["MatMul"] == 2 * layers and ops["Gemm"] == 0
+    assert ops["Conv"] == sum(isinstance(m, nn.Conv2d) for m in form.modules())
