@@ -231,6 +231,7 @@ def bench_size(res: dict, name: str, model, size: int, calib, xq, yq, threads: i
         res.setdefault(f"steal_s{suffix}", {})[name] = round(steal_s() - stolen, 2)
     ref = t["torch.fp32_eager"]
     q_ref = quality(fns["torch.fp32"], xq, yq)
+    qualities: dict[str, tuple[float, float]] = {}
     for v, tv in t.items():
         if ABLATION in v:
             continue
@@ -240,7 +241,7 @@ def bench_size(res: dict, name: str, model, size: int, calib, xq, yq, threads: i
                          (f"speedup{suffix}", ref.median_ms / tv.median_ms),
                          (f"cpu_speedup{suffix}", ref.cpu_best_ms / tv.cpu_best_ms)):
             res.setdefault(key, {}).setdefault(name, {}).setdefault(backend, {})[precision] = round(val, 3)
-        q = q_ref if v == "torch.fp32" else quality(fns[v], xq, yq)
+        q = qualities[v] = q_ref if v == "torch.fp32" else quality(fns[v], xq, yq)
         for key, val in ((f"ssim_delta{suffix}", q[0] - q_ref[0]), (f"iou_delta{suffix}", q[1] - q_ref[1])):
             res.setdefault(key, {}).setdefault(name, {}).setdefault(backend, {})[precision] = round(val, 5)
         res.setdefault(f"max_abs_logit_diff{suffix}", {}).setdefault(name, {})[v] = round(
@@ -250,7 +251,7 @@ def bench_size(res: dict, name: str, model, size: int, calib, xq, yq, threads: i
         res.setdefault(f"form_ablation{suffix}", {})[name] = {
             form: {"latency_ms": round(t[v].median_ms, 3), "cpu_ms": round(t[v].cpu_best_ms, 3),
                    "speedup": round(ref.median_ms / t[v].median_ms, 3),
-                   "ssim_delta": round(quality(fns[v], xq, yq)[0] - q_ref[0], 5)}
+                   "ssim_delta": round((qualities.get(v) or quality(fns[v], xq, yq))[0] - q_ref[0], 5)}
             for form, v in sorted(forms.items())} | {"auto": form_of(fns["openvino.int8"])}
     res.setdefault(f"quality_fp32{suffix}", {})[name] = {"ssim": round(q_ref[0], 5), "iou_unobserved": round(q_ref[1], 5),
                                                          "test_crops": len(xq)}

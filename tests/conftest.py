@@ -19,7 +19,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -68,16 +67,16 @@ def pytest_collection_modifyitems(config, items):
     items.sort(key=lambda item: item.module.__name__ not in slow_modules)
 
 
-#: where ``realdata`` tests read the real floor plans and the paper: the project's sibling folder
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-
-
 def pytest_runtest_setup(item):
     """A ``realdata`` test without ``../shared`` fails at once, saying what is missing and how to run the
     rest, not deep inside with a missing-file error (CI always has the folder; a clone alone does not)."""
-    if item.get_closest_marker("realdata") and not (SHARED / "data").is_dir():
-        pytest.fail(f"{item.nodeid} reads the real floor plans and the paper in {SHARED}, which is absent: put the "
-                    "shared folder beside the checkout (../shared/data, ../shared/paper), or run "
+    if not item.get_closest_marker("realdata"):
+        return
+    from tests.helpers.maps import SHARED_DATA  # imported here: only realdata tests need the world stack
+
+    if not SHARED_DATA.is_dir():
+        pytest.fail(f"{item.nodeid} reads the real floor plans and the paper in {SHARED_DATA.parent}, which is "
+                    "absent: put the shared folder beside the checkout (../shared/data, ../shared/paper), or run "
                     "pytest -m 'not realdata'", pytrace=False)
 
 
